@@ -51,12 +51,15 @@ class DomainLease:
 
     domain_id: int
     _fd: int | None = None
+    _namespace_fd: int | None = None
 
     def release(self) -> None:
-        if self._fd is not None:
-            fcntl.flock(self._fd, fcntl.LOCK_UN)
-            os.close(self._fd)
-            self._fd = None
+        for name in ('_namespace_fd', '_fd'):
+            fd = getattr(self, name)
+            if fd is not None:
+                fcntl.flock(fd, fcntl.LOCK_UN)
+                os.close(fd)
+                setattr(self, name, None)
 
     def __enter__(self) -> 'DomainLease':
         return self
@@ -68,20 +71,26 @@ class DomainLease:
         self.release()
 
 
-def _try_lock(domain_id: int) -> int | None:
-    fd = os.open(lock_dir() / f'domain-{domain_id}.lock', os.O_RDWR | os.O_CREAT, 0o666)
+def _try_lock(domain_id: int, shared: bool = False, suffix: str = '') -> int | None:
+    fd = os.open(lock_dir() / f'domain-{domain_id}{suffix}.lock', os.O_RDWR | os.O_CREAT, 0o666)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(fd, (fcntl.LOCK_SH if shared else fcntl.LOCK_EX) | fcntl.LOCK_NB)
     except BlockingIOError:
         os.close(fd)
         return None
-    os.ftruncate(fd, 0)
-    os.write(fd, f'{os.getpid()}\n'.encode())
+    if not shared:
+        os.ftruncate(fd, 0)
+        os.write(fd, f'{os.getpid()}\n'.encode())
     return fd
 
 
-def allocate_domain(preferred: int | None = None) -> DomainLease:
+def allocate_domain(preferred: int | None = None, namespace: str = '') -> DomainLease:
     """Lease a free domain id (``preferred`` if given: it must then be free).
+
+    With a ``namespace`` (``/formation_a``) a ``preferred`` domain may be shared by runs in
+    other namespaces (formations in one domain, their topics apart): a shared lock on the
+    domain and an exclusive one on the domain and namespace; a run without a namespace
+    (which records every topic of its domain) still needs the domain to itself.
 
     Raises
     ------
@@ -93,7 +102,18 @@ def allocate_domain(preferred: int | None = None) -> DomainLease:
     first, last = DOMAIN_RANGE
     if preferred is not None:
         check_domain_id('domain_id', preferred)
-        fd = _try_lock(preferred)
+        if namespace:
+            fd = _try_lock(preferred, shared=True)
+            ns_fd = None if fd is None else _try_lock(preferred,
+                                                      suffix=namespace.replace('/', '-'))
+            if fd is not None and ns_fd is None:
+                os.close(fd)
+                raise InputError('domain_id', f'domain {preferred} is in use by another run '
+                                              f'in namespace {namespace} on this host')
+            if fd is not None:
+                return DomainLease(preferred, fd, ns_fd)
+        else:
+            fd = _try_lock(preferred)
         if fd is None:
             raise InputError('domain_id', f'domain {preferred} is in use by another run on '
                                           f'this host')

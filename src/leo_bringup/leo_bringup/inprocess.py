@@ -20,7 +20,7 @@ from .cli import RunFailure
 from .runner import (FINAL_COUNTS_TIMEOUT_S, SLICE_S, RunResult, _ExternalWait, _Signals,
                      _Slicer, _build_science, _parameters, bag_metadata, close_bag,
                      events_executor,
-                     guidance_parameters, node_topics, outcome,
+                     guidance_parameters, node_options, node_topics, outcome,
                      propagator_parameters, recording_plan, wait_for_final_counts,
                      wait_for_graph)
 from .scenario import Scenario, external_controller
@@ -28,7 +28,7 @@ from .scenario import Scenario, external_controller
 
 def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
                    controller_timeout_s: float, max_dv_m_s, science: bool,
-                   controller_object) -> RunResult:
+                   controller_object, namespace: str = '') -> RunResult:
     import rclpy
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
@@ -46,9 +46,10 @@ def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
     context = Context()
     rclpy.init(context=context, domain_id=domain_id,
                signal_handler_options=SignalHandlerOptions.NO)
-    common = {'context': context, 'start_parameter_services': False}
+    common = {'context': context, 'start_parameter_services': False,
+              **node_options(namespace)}
     writer = BagWriter(tmp_path)
-    writer.set_metadata(LEO_METADATA, bag_metadata(scenario))
+    writer.set_metadata(LEO_METADATA, bag_metadata(scenario, namespace))
     nodes = []
     recorder = propagator = science_node = guidance = None
     executor = None
@@ -77,7 +78,8 @@ def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
             science_node = _build_science(scenario, context, common)
             nodes.append(science_node)
         topics = sorted({topic for node in nodes for topic in node_topics(node)})
-        plan = recording_plan(scenario, {node.get_name(): node_topics(node) for node in nodes})
+        plan = recording_plan(scenario, {node.get_name(): node_topics(node) for node in nodes},
+                              namespace)
         recorder = RecorderNode(writer, topics=topics, initial_time_ns=epoch_ns, **plan,
                                 **common)
         executor = events_executor(context)

@@ -25,7 +25,7 @@ from typing import Mapping
 from .cli import RunFailure
 from .runner import (SLICE_S, STARTUP_TIMEOUT_S, RunInterrupted, RunResult, _ExternalWait,
                      _Signals, _Slicer, _build_science, _parameters, bag_metadata,
-                     events_executor, followers, guidance_parameters, node_topics,
+                     events_executor, followers, guidance_parameters, node_options, node_topics,
                      propagator_parameters, recording_plan)
 from .scenario import Scenario, external_controller
 
@@ -60,7 +60,7 @@ def _child_command(role: str, spec: Path) -> list[str]:
 
 def run_processes(scenario: Scenario, out: Path, domain_id: int, *, progress,
                   controller_timeout_s: float, max_dv_m_s, science: bool,
-                  env: Mapping[str, str]) -> RunResult:
+                  env: Mapping[str, str], namespace: str = '') -> RunResult:
     """Each node in its own process on ``domain_id``; the parent supervises and summarises."""
     import pickle
     from leo_dynamics.protocol import AppliedBurn, RejectedBurn
@@ -84,7 +84,7 @@ def run_processes(scenario: Scenario, out: Path, domain_id: int, *, progress,
         'scenario': scenario, 'controller_timeout_s': controller_timeout_s,
         'max_dv_m_s': max_dv_m_s, 'work': str(work), 'bag_tmp': str(tmp_path),
         'expected_subscribers': 1 + int(science) + int(needs_states), 'science': science,
-        'domain_id': domain_id}))
+        'domain_id': domain_id, 'namespace': namespace}))
     wall0 = time.monotonic()
     roles = _roles(scenario, science)
     children: dict[str, subprocess.Popen] = {}
@@ -265,7 +265,8 @@ def _child_main(role: str, spec_path: str) -> int:
     context = Context()
     rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
                signal_handler_options=SignalHandlerOptions.NO)
-    common = {'context': context, 'start_parameter_services': False}
+    common = {'context': context, 'start_parameter_services': False,
+              **node_options(spec.get('namespace', ''))}
     executor = events_executor(context)
     node = None
     code = 0
@@ -418,7 +419,7 @@ def _recorder_child(scenario: Scenario, spec: dict, common: dict, executor, stop
     from .recorder import RecorderNode
     work = Path(spec['work'])
     writer = BagWriter(spec['bag_tmp'])
-    writer.set_metadata(LEO_METADATA, bag_metadata(scenario))
+    writer.set_metadata(LEO_METADATA, bag_metadata(scenario, spec.get('namespace', '')))
     others = [r for r in _roles(scenario, spec['science']) if r != 'recorder']
     # The recorder needs to know each producer's topics before it subscribes (whose
     # progress proves which topic): wait for every node process to announce them.
@@ -430,7 +431,7 @@ def _recorder_child(scenario: Scenario, spec: dict, common: dict, executor, stop
             if role not in announced and path.exists():
                 announced[role] = json.loads(path.read_text())
         time.sleep(0.02)
-    plan = recording_plan(scenario, announced)
+    plan = recording_plan(scenario, announced, spec.get('namespace', ''))
     recorder = RecorderNode(writer, discover=True,
                             initial_time_ns=EpochClock(scenario.epoch).epoch_unix_ns,
                             **plan, **common)

@@ -45,7 +45,7 @@ import struct
 import time
 from typing import Iterable, Mapping, Sequence
 
-from leo_dynamics.nodes import CLOCK_TOPIC
+from leo_dynamics.nodes import DIAGNOSTICS_TOPIC, clock_topic, normalize_namespace
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -138,6 +138,12 @@ class RecorderNode(Node):
     settling : str, optional
         The producer whose ``settled`` counts hold the watermark at unsettled burns (the
         propagator, whose rejections are logged at the commanding sample).
+    formation : str
+        The run's namespace (``''``: none). With one, discovery records only the topics under
+        it (other formations may share the domain), its sim time is ``/<namespace>/clock``,
+        and of ``/diagnostics`` (shared by every formation) only the statuses of its own
+        nodes (named ``/<namespace>/<node>``). The recorder node itself is put in a
+        namespace with ``namespace=`` as any node.
     **node_kwargs
         Passed to :class:`rclpy.node.Node`.
     """
@@ -152,8 +158,11 @@ class RecorderNode(Node):
                  producers: Mapping[str, Iterable[str]] | None = None,
                  commanded: Mapping[str, str] | None = None,
                  horizons: Mapping[str, str] | None = None, settling: str | None = 'propagator',
-                 **node_kwargs):
+                 formation: str = '', **node_kwargs):
         super().__init__(node_name, **node_kwargs)
+        self.formation = normalize_namespace(formation)
+        #: The run's sim-time topic (``/clock``, or ``/<namespace>/clock``).
+        self.clock_topic = clock_topic(self.formation)
         from diagnostic_msgs.msg import DiagnosticArray
         from leo_dynamics.nodes import PROGRESS_QOS
         from leo_dynamics.nodes.protocol import progress_topic
@@ -238,7 +247,7 @@ class RecorderNode(Node):
         elif topic in self._claimed and type_name in _ARRAY_OF_STAMPED:
             # A MarkerArray: the stamp of its first element (after the sequence's length).
             callback = lambda data, topic=topic: self._on_first_element(topic, data)
-        elif topic in self._claimed and topic != CLOCK_TOPIC and self._ordered:
+        elif topic in self._claimed and topic != self.clock_topic and self._ordered:
             # The per-message path: a partial (no Python frame of its own) with the topic's
             # arrival count cell.
             callback = functools.partial(self._on_data, topic, self.buffer.counter(topic))
@@ -247,6 +256,8 @@ class RecorderNode(Node):
         else:
             callback = lambda data, topic=topic: self._on_unclaimed(topic, data)
         cls = message_class(type_name)
+        if topic == DIAGNOSTICS_TOPIC and self.formation:
+            callback = self._own_diagnostics(callback)
         if latched:
             # Fast DDS hands a transient-local sample that crossed processes over with 2-3
             # bytes of trailing padding that the same sample lacks in one process: the
@@ -262,11 +273,32 @@ class RecorderNode(Node):
         """Subscribe to topics that have appeared in the graph since the last look."""
         for topic, types in self.get_topic_names_and_types():
             if topic not in self._subscribed and topic not in self.exclude and types \
-                    and not is_hidden_topic(topic):
+                    and not is_hidden_topic(topic) and self.in_formation(topic):
                 offered = [info.qos_profile for info in
                            self.get_publishers_info_by_topic(topic)]
                 if offered:  # a topic with only subscribers has nothing to record yet
                     self.subscribe(topic, types[0], offered)
+
+    def in_formation(self, topic: str) -> bool:
+        """Whether a discovered ``topic`` belongs to this run: every topic without a
+        namespace; with one, those under it and ``/diagnostics``."""
+        return (not self.formation or topic == DIAGNOSTICS_TOPIC
+                or topic.startswith(self.formation + '/'))
+
+    def _own_diagnostics(self, deliver):
+        """``deliver`` for the ``/diagnostics`` messages whose every status names a node of
+        this formation (``/<namespace>/<node>``): another formation's are not recorded (their
+        producers count them, not this run's)."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.serialization import deserialize_message
+        prefix = self.formation + '/'
+
+        def own(data: bytes) -> None:
+            names = [s.name for s in deserialize_message(data, DiagnosticArray).status]
+            if names and all(n.startswith(prefix) and '/' not in n[len(prefix):]
+                             for n in names):
+                deliver(data)
+        return own
 
     # --- arrivals -------------------------------------------------------------------------
     def _arrived(self) -> None:
@@ -293,7 +325,7 @@ class RecorderNode(Node):
 
     def _on_stamped(self, topic: str, data: bytes) -> None:
         ns = stamp_ns_from_cdr(data)
-        if topic == CLOCK_TOPIC and (self.clock_ns is None or ns > self.clock_ns):
+        if topic == self.clock_topic and (self.clock_ns is None or ns > self.clock_ns):
             self.clock_ns = ns
             if self._before_clock:
                 self._release_before_clock(ns)
@@ -307,7 +339,7 @@ class RecorderNode(Node):
             self._write_ready()
 
     def _on_unclaimed(self, topic: str, data: bytes) -> None:
-        if topic == CLOCK_TOPIC:
+        if topic == self.clock_topic:
             self._on_stamped(topic, data)
             return
         ns = self.clock_ns if self.clock_ns is not None else self.initial_time_ns

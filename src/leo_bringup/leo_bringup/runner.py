@@ -190,15 +190,28 @@ def guidance_parameters(scenario: Scenario) -> dict:
     }
 
 
-def bag_metadata(scenario: Scenario) -> dict[str, str]:
+def bag_metadata(scenario: Scenario, namespace: str = '') -> dict[str, str]:
     """The bag's ``leo`` metadata record (``BagWriter.set_metadata``, also rosbag2's
     ``custom_data``): what the states are (:func:`leo_bringup.export.run_metadata`: scenario,
     frame, epoch, time scale, force model, software version) and how the run was made
     (``scenario_file``, ``days``, ``controller``: ``leo sim --replay`` rebuilds the scenario
-    from them)."""
+    from them; ``namespace``, the run's ROS namespace, ``/`` for none: the readers find the
+    topics under it, :func:`leo_bringup.bag.bag_namespace`)."""
+    from leo_dynamics.nodes import normalize_namespace
     from .export import run_metadata
     return {**run_metadata(scenario), 'scenario_file': str(scenario.source),
-            'days': repr(float(scenario.duration_days)), 'controller': scenario.controller}
+            'days': repr(float(scenario.duration_days)), 'controller': scenario.controller,
+            'namespace': normalize_namespace(namespace) or '/'}
+
+
+def node_options(namespace: str) -> dict:
+    """The node keyword arguments that put a node of a run in ``namespace``: the namespace,
+    and ``/clock`` remapped into it (``leo_dynamics.nodes.clock_remap``: the propagator's
+    clock and every node's time source, so formations sharing a domain keep their own sim
+    time); nothing without a namespace."""
+    from leo_dynamics.nodes import clock_remap, normalize_namespace
+    ns = normalize_namespace(namespace)
+    return {'namespace': ns, 'cli_args': clock_remap(ns)} if ns else {}
 
 
 def science_available() -> bool:
@@ -272,19 +285,22 @@ def followers(scenario: Scenario, science: bool) -> list[str]:
     return out + ['recorder']
 
 
-def recording_plan(scenario: Scenario, topics_by_producer: Mapping[str, list]) -> dict:
+def recording_plan(scenario: Scenario, topics_by_producer: Mapping[str, list],
+                   namespace: str = '') -> dict:
     """The recorder's keyword arguments for a graph whose producing nodes (``propagator``,
     ``guidance``, ``science``: the names they report progress under) publish the given
-    topics: whose progress proves which topics, which topics are commanded burns (logged at
-    the commanding sample) and which are the horizon declarations that tell it."""
-    from leo_dynamics.nodes import maneuver_topic
+    topics (fully qualified, as :func:`node_topics` gives them): whose progress proves which
+    topics, which topics are commanded burns (logged at the commanding sample) and which are
+    the horizon declarations that tell it; ``namespace``: the run's."""
+    from leo_dynamics.nodes import absolute, maneuver_topic
     producers = {name: [t[0] if isinstance(t, (list, tuple)) else t for t in topics]
                  for name, topics in topics_by_producer.items()}
     guidance = set(producers.get('guidance', ()))
-    commanded = {maneuver_topic(sc): sc for sc in scenario.maneuverable
-                 if maneuver_topic(sc) in guidance}
+    burns = {absolute(maneuver_topic(sc), namespace): sc for sc in scenario.maneuverable}
+    commanded = {topic: sc for topic, sc in burns.items() if topic in guidance}
     horizons = {t: t for t in guidance if t not in commanded}
-    return {'producers': producers, 'commanded': commanded, 'horizons': horizons}
+    return {'producers': producers, 'commanded': commanded, 'horizons': horizons,
+            'formation': namespace}
 
 
 def wait_for_final_counts(spin_once, recorder, timeout_s: float) -> bool:
@@ -352,7 +368,8 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
         progress: Callable[[float, float, float], None] | None = None,
         controller_timeout_s: float = 30.0, max_dv_m_s: float | None = None,
         localhost_only: bool = True, science: bool | None = None,
-        controller_object=None, notify: Callable[[str], None] | None = None) -> RunResult:
+        controller_object=None, notify: Callable[[str], None] | None = None,
+        namespace: str = '') -> RunResult:
     """Run a scenario's graph headless and record it.
 
     Parameters
@@ -385,6 +402,12 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
     notify : callable, optional
         ``notify(text)`` receives what the user must be told before the run starts (where
         to start an external controller); default: written to stderr.
+    namespace : str
+        ROS namespace of every node of the run (``''``: none): the topics resolve under it
+        (``/<namespace>/formation/leo1/state``) and ``/clock`` is remapped to
+        ``/<namespace>/clock``, so several formations can share one DDS domain (each run
+        with the same ``domain_id`` and its own namespace); the bag records the namespaced
+        names and names the namespace in its ``leo`` metadata record.
 
     Returns
     -------
@@ -404,6 +427,12 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
     in_range('controller_timeout_s', controller_timeout_s, 0.0, 3600.0, low_open=True, unit='s')
     if max_dv_m_s is not None:
         in_range('max_dv_m_s', max_dv_m_s, 0.0, None, low_open=True, unit='m/s')
+    from leo_dynamics.nodes import normalize_namespace
+    try:
+        namespace = normalize_namespace(namespace)
+    except ValueError as err:
+        from leo_dynamics.validation import InputError
+        raise InputError('namespace', str(err).split(': ', 1)[-1]) from None
     if science is None:
         science = science_available()
     external = external_controller(scenario.controller)
@@ -411,7 +440,7 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
         from leo_dynamics.validation import InputError
         raise InputError('controller_object', f'cannot be hosted with the external controller '
                                               f'{scenario.controller!r} (no guidance node runs)')
-    lease = allocate_domain(domain_id)
+    lease = allocate_domain(domain_id, namespace)
     try:
         from .outputs import prepare_out_dir
         out = prepare_out_dir('out_dir', out_dir)
@@ -431,7 +460,7 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
             return run_processes(scenario, out, lease.domain_id, progress=progress,
                                  controller_timeout_s=controller_timeout_s,
                                  max_dv_m_s=max_dv_m_s, science=science,
-                                 env={**os.environ, **env})
+                                 env={**os.environ, **env}, namespace=namespace)
         # rcl reads the discovery range from the environment at init; the domain id is
         # passed to rclpy.init directly.
         with _environment({'ROS_AUTOMATIC_DISCOVERY_RANGE':
@@ -440,7 +469,7 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
             return run_in_process(scenario, out, lease.domain_id, progress=progress,
                                   controller_timeout_s=controller_timeout_s,
                                   max_dv_m_s=max_dv_m_s, science=science,
-                                  controller_object=controller_object)
+                                  controller_object=controller_object, namespace=namespace)
     finally:
         lease.release()
 

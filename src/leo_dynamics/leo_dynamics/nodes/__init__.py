@@ -1,9 +1,13 @@
 """rclpy nodes of leo_dynamics, and the graph's shared names: topics, QoS, time stamps.
 
-Topics (DESIGN.md; ``docs/graph.md`` describes the stepping protocol):
+Topics (DESIGN.md; ``docs/graph.md`` describes the stepping protocol). Every graph topic is a
+*relative* name, so a node's namespace (``-r __ns:=/formation_a``, ``Node(namespace=..)``,
+``leo sim --namespace``) moves a whole formation; without one they resolve to the names
+below. ``/clock`` (the ROS time source's) and ``/diagnostics`` (the ROS aggregator's) are
+absolute; a namespaced run remaps ``/clock`` into its namespace (:func:`clock_remap`).
 
 ==========================================  ===================================  ==========
-topic                                       type                                 QoS
+topic (resolved without a namespace)        type                                 QoS
 ==========================================  ===================================  ==========
 ``/clock``                                  rosgraph_msgs/Clock                  graph
 ``/formation/<sc>/state``                   nav_msgs/Odometry                    graph
@@ -13,6 +17,7 @@ topic                                       type                                
 ``/formation/<sc>/relative``                nav_msgs/Odometry (``ref/rtn``)      graph
 ``/guidance/<controller>/horizon``          diagnostic_msgs/DiagnosticArray      latched
 ``/propagator/status``                      diagnostic_msgs/DiagnosticArray      latched
+``/diagnostics`` (absolute)                 diagnostic_msgs/DiagnosticArray      latched
 ``/<node>/_progress`` (hidden)              diagnostic_msgs/DiagnosticArray      progress
 ==========================================  ===================================  ==========
 
@@ -75,36 +80,88 @@ def publish_held_back(publisher, message, limit_s: float = HOLD_BACK_LIMIT_S) ->
         pause = min(2.0 * pause, 0.05)
 
 
+#: The ROS time source's topic (absolute; a namespaced run remaps it, :func:`clock_remap`).
 CLOCK_TOPIC = '/clock'
-STATUS_TOPIC = '/propagator/status'
+#: The ROS diagnostics aggregator's topic (absolute: every formation's statuses meet there,
+#: each named after its node's fully qualified name).
+DIAGNOSTICS_TOPIC = '/diagnostics'
+STATUS_TOPIC = 'propagator/status'
 #: The propagator's echo to itself that paces its steps (hidden: a name part starts with _,
 #: so recorders skip it as rosbag2 does hidden topics).
-PACE_TOPIC = '/propagator/_pace'
+PACE_TOPIC = 'propagator/_pace'
+
+
+def normalize_namespace(namespace: str | None) -> str:
+    """A ROS namespace as rcl writes it: ``''`` for none (``None``, ``''``, ``'/'``), else
+    ``/a/b`` (a leading ``/`` added, a trailing one dropped). Raises ``ValueError`` naming
+    ``namespace`` and the allowed characters for a name rcl would refuse."""
+    if not namespace or namespace == '/':
+        return ''
+    ns = '/' + namespace.strip('/')
+    from rclpy.validate_namespace import validate_namespace
+    from rclpy.exceptions import InvalidNamespaceException
+    try:
+        validate_namespace(ns)
+    except InvalidNamespaceException as err:
+        raise ValueError(f'namespace: {namespace!r} is not a ROS namespace (parts of '
+                         f'[A-Za-z0-9_], not starting with a digit, no "__": '
+                         f'{" ".join(str(err).split())})') from None
+    return ns
+
+
+def absolute(topic: str, namespace: str | None = '') -> str:
+    """The fully qualified name a node in ``namespace`` gives the relative ``topic`` (rcl's
+    expansion: ``/<namespace>/<topic>``); an absolute ``topic`` is returned as it is. The
+    names the recorder, the bag, the readers and replay look for."""
+    if topic.startswith('/'):
+        return topic
+    return f'{normalize_namespace(namespace)}/{topic}'
+
+
+def clock_remap(namespace: str | None) -> list[str]:
+    """The ROS arguments that move ``/clock`` into ``namespace`` (``-r /clock:=/<ns>/clock``:
+    rcl remaps the propagator's publisher and every node's time source alike), so two
+    formations in one domain keep separate sim time; ``[]`` without a namespace."""
+    ns = normalize_namespace(namespace)
+    return ['--ros-args', '-r', f'{CLOCK_TOPIC}:={ns}{CLOCK_TOPIC}'] if ns else []
+
+
+def clock_topic(namespace: str | None) -> str:
+    """The sim-time topic of a run in ``namespace`` (``/clock`` without one)."""
+    return f'{normalize_namespace(namespace)}{CLOCK_TOPIC}'
 
 
 def state_topic(sc: str) -> str:
-    return f'/formation/{sc}/state'
+    return f'formation/{sc}/state'
 
 
 def maneuver_topic(sc: str) -> str:
-    return f'/formation/{sc}/maneuver'
+    return f'formation/{sc}/maneuver'
 
 
 def applied_topic(sc: str) -> str:
-    return f'/formation/{sc}/maneuver_applied'
+    return f'formation/{sc}/maneuver_applied'
 
 
 def rejected_topic(sc: str) -> str:
-    return f'/formation/{sc}/maneuver_rejected'
+    return f'formation/{sc}/maneuver_rejected'
 
 
 def relative_topic(sc: str) -> str:
-    return f'/formation/{sc}/relative'
+    return f'formation/{sc}/relative'
+
+
+def relative_child_frame(sc: str) -> str:
+    """The child frame of ``sc``'s relative state (``formation/<sc>/relative``, parent
+    ``<ref>/rtn``): a frame at ``sc`` with axes parallel to the reference's RTN frame, so the
+    Odometry twist, expressed in the child frame, is the RTN relative velocity. Not ``<sc>``,
+    the child of ``eci`` in the inertial state: a TF frame has one parent."""
+    return f'{sc}/relative'
 
 
 def horizon_topic(controller: str) -> str:
     """The controller's horizon topic: ``-`` written ``_``, a sequence's ``,`` as ``__``."""
-    return f'/guidance/{controller.replace("-", "_").replace(",", "__")}/horizon'
+    return f'guidance/{controller.replace("-", "_").replace(",", "__")}/horizon'
 
 
 def set_stamp(stamp, ns: int) -> None:

@@ -29,7 +29,7 @@ from ..protocol import (
     ProtocolError,
     RejectedBurn,
 )
-from . import maneuver_topic, set_stamp, stamp_ns
+from . import absolute, maneuver_topic, set_stamp, stamp_ns
 
 __all__ = [
     'AppliedBurn',
@@ -53,9 +53,9 @@ __all__ = [
 
 
 def progress_topic(node: str) -> str:
-    """A producing node's hidden progress topic (a name part starts with ``_``: not
-    recorded, as rosbag2 leaves hidden topics out)."""
-    return f'/{node}/_progress'
+    """A producing node's hidden progress topic, relative (in the producers' namespace; a
+    name part starts with ``_``: not recorded, as rosbag2 leaves hidden topics out)."""
+    return f'{node}/_progress'
 
 
 def _array(ns: int, level, name: str, message: str, hardware_id: str, values,
@@ -95,9 +95,12 @@ def horizon_from_message(controller: str, msg: DiagnosticArray) -> HorizonDeclar
 
 
 def status_to_message(status: PropagatorStatus, clock, hardware_id: str = '',
-                      error: bool = False) -> DiagnosticArray:
+                      error: bool = False, name: str = 'propagator') -> DiagnosticArray:
+    """``name``: the status's name (``propagator`` on ``propagator/status``; on
+    ``/diagnostics`` the node's fully qualified name, ``/<namespace>/propagator``, so that
+    the formations sharing the aggregator's topic are told apart)."""
     level = DiagnosticStatus.ERROR if error else DiagnosticStatus.OK
-    return _array(_ns(clock, status.t_s), level, 'propagator', status.message, hardware_id,
+    return _array(_ns(clock, status.t_s), level, name, status.message, hardware_id,
                   status.values())
 
 
@@ -119,8 +122,10 @@ def applied_from_message(sc: str, msg: Vector3Stamped, clock) -> AppliedBurn:
                        (msg.vector.x, msg.vector.y, msg.vector.z), ECI_FRAME)
 
 
-def rejected_to_message(burn: RejectedBurn, clock) -> DiagnosticArray:
-    return _array(_ns(clock, burn.commanded_s), DiagnosticStatus.ERROR, maneuver_topic(burn.sc),
+def rejected_to_message(burn: RejectedBurn, clock, namespace: str = '') -> DiagnosticArray:
+    """Named after the burn's (fully qualified) maneuver topic in ``namespace``."""
+    return _array(_ns(clock, burn.commanded_s), DiagnosticStatus.ERROR,
+                  absolute(maneuver_topic(burn.sc), namespace),
                   burn.reason, burn.sc, burn.values(), frame_id=burn.frame)
 
 

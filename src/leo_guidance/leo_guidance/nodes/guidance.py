@@ -215,7 +215,7 @@ class GuidanceNode(Node):
 
     def progress(self) -> Progress:
         """What this node has published so far (:class:`leo_dynamics.protocol.Progress`)."""
-        counts = {maneuver_topic(sc): n for sc, n in self.sent.items()}
+        counts = {self._maneuver_pubs[sc].topic_name: n for sc, n in self.sent.items()}
         counts[self._horizon_pub.topic_name] = self._declarations
         return Progress(self.get_name(), counts, DONE_NS if self._done else self._low_ns)
 

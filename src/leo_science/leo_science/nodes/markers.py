@@ -12,8 +12,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..markers import MarkerSpec
 
-#: The topic of the formation's markers.
-MARKERS_TOPIC = '/formation/markers'
+#: The topic of the formation's markers (relative: ``/formation/markers`` without a namespace).
+MARKERS_TOPIC = 'formation/markers'
 #: The frame they are drawn in: the reference's RTN frame (that of the relative states).
 MARKERS_FRAME = 'ref/rtn'
 
