@@ -52,7 +52,7 @@ class ViewGeometry:
     phi : view azimuth in the BRDF frame [rad], in [0, 2 pi); the Sun is at phi = 0
     kappa : Sun zenith angle at the target [rad], in [0, pi]
     latitude : geocentric latitude of the target [rad]
-    longitude : longitude of the target east of Greenwich [rad] in [-pi, pi) (NaN without gmst)
+    longitude : longitude of the target east of Greenwich [rad] in (-pi, pi] (NaN without gmst)
     sunlit : the Sun is above the target's horizon (kappa < 90 deg)
     visible : the spacecraft is above the target's horizon (theta < 90 deg)
     in_band : sunlit & |latitude| <= band & visible: the sample counts
@@ -177,6 +177,8 @@ def view_geometry(r_ref_eci, r_sc_eci, sun_unit_eci, earth: EarthModel = DEFAULT
     else:
         lon = np.arctan2(z_hat[:, 1], z_hat[:, 0]) - np.asarray(gmst, dtype=float)
         longitude = np.mod(lon + np.pi, 2.0 * np.pi) - np.pi
+        # (-pi, pi]: the antimeridian is +pi, never -pi (one value per meridian).
+        longitude = np.where(longitude <= -np.pi, np.pi, longitude)
 
     sunlit = sun_up > 0.0
     visible = los_brdf[:, 2] > 0.0

@@ -7,10 +7,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 
-from leo_science.nodes._cdr import (StampedTripleWriter, diagnostic_array,
+from leo_science.nodes._cdr import (JointStateWriter, StampedTripleWriter, diagnostic_array,
                                     odometry_stamp_and_position,
                                     odometry_stamp_position_velocity)
+from leo_science.records import TARGET_NAMES, angle_names, flux_names
 
 
 @pytest.mark.parametrize('frame, child', [('eci', 'leo1'), ('', ''), ('eci', 'ref'),
@@ -106,3 +108,50 @@ def test_marker_array_matches_rclpys_message_and_is_deterministic():
         assert [(p.x, p.y, p.z) for p in g.points] == [(p.x, p.y, p.z) for p in w.points]
     # rclpy's own serialization of the message is the same length up to the padding.
     assert len(serialize_message(want)) <= len(data) < len(serialize_message(want)) + 4
+
+
+@pytest.mark.parametrize('frame, names', [
+    ('brdf', angle_names(['leo1', 'leo2', 'leo3'])), ('geocentric', list(TARGET_NAMES)),
+    ('', flux_names(['ocean', 'plowed-field'])), ('brdf', angle_names(['leo1'])),
+    ('', []), ('abc', ['a', 'bc', 'def', 'ghij'])])
+def test_joint_state_writer_matches_the_message(frame, names):
+    # Against rclpy's deserializer (round trip); byte for byte against rosbags, an
+    # independent CDR implementation that zeroes its padding, serializing the same
+    # JointState; and against rclpy's own serialize_message, whose padding bytes are
+    # uninitialised (so only the bytes that are not padding can be equal) and which reports
+    # 8 bytes of slack past the message (rmw_fastrtps_cpp; rosbags refuses them).
+    import numpy as np
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    values = [math.pi * (k + 1) / 7 for k in range(len(names))]
+    if values:
+        values[-1] = float('nan') if len(values) > 3 else -0.0
+    data = JointStateWriter(frame, names).serialize(946728000_250000001, values)
+    assert data == JointStateWriter(frame, names).serialize(946728000_250000001, values)
+    msg = deserialize_message(data, JointState)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (946728000, 250000001)
+    assert msg.header.frame_id == frame and list(msg.name) == list(names)
+    assert [struct_bits(v) for v in msg.position] == [struct_bits(v) for v in values]
+    assert len(msg.velocity) == len(msg.effort) == 0
+    want = JointState()
+    want.header.stamp.sec, want.header.stamp.nanosec = 946728000, 250000001
+    want.header.frame_id, want.name, want.position = frame, list(names), values
+    types = store.types
+    header = types['std_msgs/msg/Header'](
+        stamp=types['builtin_interfaces/msg/Time'](sec=946728000, nanosec=250000001),
+        frame_id=frame)
+    independent = types['sensor_msgs/msg/JointState'](
+        header=header, name=list(names), position=np.array(values, dtype=float),
+        velocity=np.zeros(0), effort=np.zeros(0))
+    assert data == bytes(store.serialize_cdr(independent, 'sensor_msgs/msg/JointState'))
+    assert len(data) % 4 == 0
+    ours = serialize_message(want)
+    assert len(data) <= len(ours) <= len(data) + 8
+    differ = [i for i in range(len(data)) if data[i] != ours[i]]
+    assert all(data[i] == 0 for i in differ)      # padding: at most 7 bytes per alignment
+    assert len(differ) <= 7 * (len(names) + 2)    # frame, names, then the float64 values
+
+
+def struct_bits(value: float) -> bytes:
+    import struct
+    return struct.pack('<d', value)

@@ -7,19 +7,21 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PointStamped, Vector3Stamped
+from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 
 from leo_bringup.domains import allocate_domain
 from leo_dynamics.nodes import GRAPH_QOS, set_stamp, stamp_ns, state_topic
 from leo_dynamics.validation import InputError
-from leo_science.nodes import (IN_BAND_TOPIC, TARGET_TOPIC, angles_topic, flux_error_topic,
+from leo_science.nodes import (ANGLES_TOPIC, FLUX_TOPIC, IN_BAND_TOPIC, TARGET_TOPIC,
                                line_of_sight_topic)
 from leo_science.nodes.science import NodeSettings, ScienceNode
-from leo_science.processor import ScienceConfig, ScienceProcessor
+from leo_science.processor import ESTIMATES, ScienceConfig, ScienceProcessor
+from leo_science.records import flux_names
 
 NAMES = ('ref', 'leo1', 'leo2', 'leo3')
 WAIT_S = 20.0  # bounded wait for discovery and delivery on a loaded 2-core machine
@@ -65,17 +67,15 @@ def test_node_publishes_stamped_geometry_and_flux(ros_context, table4, every_ste
     source = rclpy.create_node('fake_propagator', context=ros_context,
                                start_parameter_services=False)
     pubs = {sc: source.create_publisher(Odometry, state_topic(sc), GRAPH_QOS) for sc in NAMES}
-    received = {'angles': [], 'los': [], 'target': [], 'flags': [], 'error': []}
+    received = {'angles': [], 'los': [], 'target': [], 'flags': [], 'flux': []}
     sink = rclpy.create_node('sink', context=ros_context, start_parameter_services=False)
-    sink.create_subscription(Vector3Stamped, angles_topic('leo2'), received['angles'].append,
-                             GRAPH_QOS)
+    sink.create_subscription(JointState, ANGLES_TOPIC, received['angles'].append, GRAPH_QOS)
     sink.create_subscription(Vector3Stamped, line_of_sight_topic('leo2'), received['los'].append,
                              GRAPH_QOS)
-    sink.create_subscription(PointStamped, TARGET_TOPIC, received['target'].append, GRAPH_QOS)
+    sink.create_subscription(JointState, TARGET_TOPIC, received['target'].append, GRAPH_QOS)
     sink.create_subscription(DiagnosticArray, IN_BAND_TOPIC, received['flags'].append,
                              GRAPH_QOS)
-    sink.create_subscription(Vector3Stamped, flux_error_topic('lambertian'),
-                             received['error'].append, GRAPH_QOS)
+    sink.create_subscription(JointState, FLUX_TOPIC, received['flux'].append, GRAPH_QOS)
     executor = SingleThreadedExecutor(context=ros_context)
     for n in (node, source, sink):
         executor.add_node(n)
@@ -102,7 +102,7 @@ def test_node_publishes_stamped_geometry_and_flux(ros_context, table4, every_ste
                     and len(received['angles']) == len(steps)
                     and len(received['los']) == (len(steps) if every_step else 0)
                     and len(received['target']) == len(steps)
-                    and len(received['error']) == scored)
+                    and len(received['flux']) == scored)
         los_publishers = sink.count_publishers(line_of_sight_topic('leo2'))
     finally:
         executor.shutdown()
@@ -113,28 +113,48 @@ def test_node_publishes_stamped_geometry_and_flux(ros_context, table4, every_ste
     assert [stamp_ns(m.header.stamp) for m in received['angles']] == stamps
     assert {m.header.frame_id for m in received['angles'] + received['los']} == {'brdf'}
     view = expected.views['leo2']
-    # The node forwards the processor's numbers (float64 all the way: 1e-9 deg).
-    np.testing.assert_allclose([m.vector.x for m in received['angles']],
-                               np.rad2deg(view.theta[steps]), atol=1e-9)
-    np.testing.assert_allclose([m.vector.y for m in received['angles']],
-                               np.rad2deg(view.phi[steps]), atol=1e-9)
+    # One record per step naming each value, in radians (REP 103): the node forwards the
+    # processor's float64 numbers, so 1e-12 rad is rounding only.
+    names = ['leo1/view_zenith', 'leo1/view_azimuth', 'leo2/view_zenith', 'leo2/view_azimuth',
+             'leo3/view_zenith', 'leo3/view_azimuth', 'target/sun_zenith']
+    assert all(list(m.name) == names and len(m.velocity) == len(m.effort) == 0
+               for m in received['angles'])
+    angles = np.array([m.position for m in received['angles']])
+    np.testing.assert_allclose(angles[:, 2], view.theta[steps], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(angles[:, 3], view.phi[steps], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(angles[:, 6], view.kappa[steps], rtol=0, atol=1e-12)
+    target = np.array([m.position for m in received['target']])
+    assert all(list(m.name) == ['latitude', 'longitude', 'sun_zenith']
+               and m.header.frame_id == 'geocentric' for m in received['target'])
+    np.testing.assert_allclose(target, np.column_stack([
+        expected.target_latitude, expected.target_longitude, expected.sun_zenith])[steps],
+        rtol=0, atol=1e-12)
     if every_step:
         np.testing.assert_allclose([[m.vector.x, m.vector.y, m.vector.z]
                                     for m in received['los']],
                                    view.line_of_sight_brdf[steps], atol=1e-12)
     else:
         assert received['los'] == [] and los_publishers == 0
-    np.testing.assert_allclose([m.point.x for m in received['target']],
-                               np.rad2deg(expected.target_latitude[steps]), atol=1e-9)
     got = [[s.level == DiagnosticStatus.OK for s in m.status] for m in received['flags']]
     shown = range(len(steps)) if every_step else changes
     np.testing.assert_array_equal(got, flags[list(shown)])
     assert [stamp_ns(m.header.stamp) for m in received['flags']] == [stamps[i] for i in shown]
     # The window straddles the start of an in-band pass: the flags do change in it.
     assert 1 < len(changes) < len(steps)
-    # Flux messages only on scored steps; the Lambertian control is exact.
+    # Flux records only on scored steps, every estimate of leo_science.flux by name; the
+    # Lambertian control is exact (the formation's error is rounding, < 1e-10).
     assert 0 < scored < len(steps)
-    assert max(abs(m.vector.x) for m in received['error']) < 1e-10
+    assert all(list(m.name) == flux_names(['lambertian', 'grass']) for m in received['flux'])
+    flux = [dict(zip(m.name, m.position)) for m in received['flux']]
+    rows = np.flatnonzero(expected.scored[steps])
+    for k, record in zip(rows, flux):
+        f = expected.flux['grass']
+        for estimate, suffix in zip(ESTIMATES, ('formation_error', 'placement_error',
+                                                'ideal_error')):
+            assert record[f'grass/{suffix}'] == f.error[estimate][steps[k]]
+        assert record['grass/reference_w_m2'] == f.reference[steps[k]]
+        assert record['grass/ideal_w_m2'] == f.estimate['ideal_array'][steps[k]]
+    assert max(abs(r['lambertian/formation_error']) for r in flux) < 1e-10
     summary = node.summary()
     assert summary['steps'] == len(steps)
     assert summary['leo2']['samples_in_band'] == int(view.in_band[steps].sum())

@@ -33,6 +33,7 @@ trajectory for the same burns.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
 import time
@@ -42,7 +43,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -50,6 +50,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Empty
 
 from ..constants import EARTH_MODELS
+from ..forces import DRAG_MODELS, ZONAL_DEGREES
 from ..frames import ECI_FRAME, relative_state_rtn
 from ..maneuvers import Maneuver
 from ..protocol import (DONE_NS, AppliedBurn, Progress, PropagatorStatus, ProtocolError,
@@ -63,6 +64,7 @@ from . import (CLOCK_TOPIC, GRAPH_QOS, HOLD_BACK_LIMIT_S, LATCHED_QOS, PACE_TOPI
 from .protocol import (applied_to_message, horizon_from_message, progress_from_message,
                        progress_to_message, progress_topic, rejected_to_message,
                        status_to_message)
+from .parameters import Param, ParameterTable, declare
 
 #: Default largest accepted |dv| of one burn [m/s]: far above the paper's cm/s keeping burns
 #: and its m/s-class deployment burns, far below anything a small spacecraft could do.
@@ -79,40 +81,52 @@ DEFAULT_MAX_LEAD_STEPS = 240
 #: about this many samples' messages more).
 PROGRESS_EVERY_SAMPLES = 64
 
-_PARAMETERS = {
-    # name: (default, description)
-    'spacecraft': (['ref', 'leo1', 'leo2', 'leo3'], 'published spacecraft, in state order'),
-    'maneuverable': (['leo1', 'leo2', 'leo3'], 'spacecraft that accept burns'),
-    'epoch': ('2000-01-01T00:00:00Z', 'scenario epoch, UTC (ROS time at t = 0)'),
-    'output_step_s': (60.0, 'state publication step [s]'),
-    'duration_s': (86400.0, 'length of the run [s]'),
-    'controllers': ([''], 'controllers whose planning horizon the propagator waits for'),
-    'controller_timeout_s': (DEFAULT_CONTROLLER_TIMEOUT_S,
-                             'longest wait for a controller [s, wall clock]'),
-    'max_dv_m_s': (DEFAULT_MAX_DV_M_S, 'largest accepted |dv| of one burn [m/s]'),
-    'batch_steps': (DEFAULT_BATCH_STEPS, 'output steps integrated per call when unconstrained'),
-    'initial_states': ([0.0], 'N x 6 initial states [m, m/s] in eci, row-major (used when '
-                              'no propagator is injected)'),
-    'earth': ('jgm2', 'Earth model (jgm2, egm2008, wgs84)'),
-    'zonal_degree': (2, '0 = two-body, 2..6 = J2..Jn'),
-    'drag_model': ('', 'atmosphere model, empty for no drag'),
-    'rtol': (0.0, 'integrator tolerance, 0 for the library default'),
-    'ballistic_coefficients': ([0.0], 'm / (Cd A) per spacecraft [kg/m^2], <= 0 for no drag'),
-    'relative_to': ('ref', 'spacecraft whose RTN frame the relative states are given in '
-                           '(empty: no relative states)'),
-    'autostart': (False, 'start by itself once every state topic has expected_subscribers '
-                         'matched subscribers (multi-process runs)'),
-    'expected_subscribers': (1, 'matched subscribers each state topic needs before autostart'),
-    'expected_recorders': (0, 'matched subscribers every other published topic (/clock, '
-                              'burns, status) needs before autostart: 1 when a recorder '
-                              'runs, so that it hears the run from its first message'),
-    'followers': ([''], 'nodes (their progress reports) the propagator may not run more than '
-                        'max_lead_steps samples ahead of (flow control; empty: none)'),
-    'max_lead_steps': (DEFAULT_MAX_LEAD_STEPS, 'samples the propagator may run ahead of its '
-                                               'slowest follower'),
-    'startup_timeout_s': (60.0, 'longest wait for those subscribers before the run fails '
-                                '[s, wall clock]'),
-}
+#: The node's parameters, its one definition (descriptors, start checks, yaml file:
+#: config/propagator.yaml). Writable while it runs: max_dv_m_s (the next burn received),
+#: controller_timeout_s, startup_timeout_s, batch_steps, max_lead_steps (the next step),
+#: autostart, expected_subscribers, expected_recorders (before the start).
+PARAMETERS = ParameterTable(
+    Param('spacecraft', ['ref', 'leo1', 'leo2', 'leo3'], 'published spacecraft, in state order'),
+    Param('maneuverable', ['leo1', 'leo2', 'leo3'], "spacecraft that accept burns ('': none)"),
+    Param('epoch', '2000-01-01T00:00:00Z', 'scenario epoch, UTC (ROS time at t = 0)'),
+    Param('output_step_s', 60.0, 'state publication step', 's', '(0, inf)'),
+    Param('duration_s', 86400.0, 'length of the run', 's', '(0, inf)'),
+    Param('controllers', [''], "controllers whose planning horizon the propagator waits for "
+                               "('': none)"),
+    Param('controller_timeout_s', DEFAULT_CONTROLLER_TIMEOUT_S,
+          'longest wait for a controller', 's, wall clock', '(0, inf)', read_only=False),
+    Param('max_dv_m_s', DEFAULT_MAX_DV_M_S, 'largest accepted |dv| of one burn', 'm/s',
+          '(0, inf)', read_only=False),
+    Param('batch_steps', DEFAULT_BATCH_STEPS, 'output steps integrated per call when '
+                                              'unconstrained', '', '[1, inf)', read_only=False),
+    Param('initial_states', [0.0], 'N x 6 initial states in eci, row-major (used when no '
+                                   'propagator is injected)', 'm, m/s', '(-inf, inf)'),
+    Param('earth', 'jgm2', 'Earth model', choices=tuple(EARTH_MODELS)),
+    Param('zonal_degree', 2, 'zonal harmonics: 0 = two-body, 2..6 = J2..Jn',
+          choices=ZONAL_DEGREES),
+    Param('drag_model', '', "atmosphere model ('': no drag)", choices=('', *DRAG_MODELS)),
+    Param('rtol', 0.0, 'integrator tolerance, 0 for the library default', '', '[0, 1)'),
+    Param('ballistic_coefficients', [0.0], 'm / (Cd A) per spacecraft, <= 0 for no drag',
+          'kg/m^2', '[-inf, inf]'),
+    Param('relative_to', 'ref', "spacecraft whose RTN frame the relative states are given in "
+                                "('': no relative states)"),
+    Param('autostart', False, 'start by itself once every state topic has '
+                              'expected_subscribers matched subscribers (multi-process runs)',
+          read_only=False),
+    Param('expected_subscribers', 1, 'matched subscribers each state topic needs before '
+                                     'autostart', '', '[0, inf)', read_only=False),
+    Param('expected_recorders', 0, 'matched subscribers every other published topic (/clock, '
+                                   'burns, status) needs before autostart: 1 when a recorder '
+                                   'runs, so that it hears the run from its first message',
+          '', '[0, inf)', read_only=False),
+    Param('followers', [''], "nodes (their progress reports) the propagator may not run more "
+                             "than max_lead_steps samples ahead of (flow control; '': none)"),
+    Param('max_lead_steps', DEFAULT_MAX_LEAD_STEPS, 'samples the propagator may run ahead of '
+                                                    'its slowest follower', '', '[1, inf)',
+          read_only=False),
+    Param('startup_timeout_s', 60.0, 'longest wait for those subscribers before the run fails',
+          's, wall clock', '(0, inf)', read_only=False),
+)
 
 
 #: Own topics no recorder is waited for: the pacing echo (hidden), rclpy's per-node topics.
@@ -305,11 +319,10 @@ class PropagatorNode(Node):
 
     # --- set-up -----------------------------------------------------------------------
     def _read_parameters(self) -> PropagatorSettings:
-        for name, (default, description) in _PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        p = {name: self.get_parameter(name).value for name in _PARAMETERS}
+        p = declare(self, PARAMETERS, self._on_parameters)
         return PropagatorSettings(
-            spacecraft=tuple(p['spacecraft']), maneuverable=tuple(p['maneuverable']),
+            spacecraft=tuple(p['spacecraft']),
+            maneuverable=tuple(sc for sc in p['maneuverable'] if sc),
             epoch=str(p['epoch']), output_step_s=float(p['output_step_s']),
             duration_s=float(p['duration_s']),
             controllers=tuple(c for c in p['controllers'] if c),
@@ -325,6 +338,17 @@ class PropagatorNode(Node):
             relative_to=str(p['relative_to']),
             followers=tuple(f for f in p['followers'] if f),
             max_lead_steps=int(p['max_lead_steps']))
+
+    def _on_parameters(self, changed: dict) -> None:
+        """A writable parameter was set (``ros2 param set``): it takes effect from the next
+        burn received (``max_dv_m_s``), step (``batch_steps``, ``max_lead_steps``) or
+        watchdog tick (the timeouts; ``autostart`` and the expected counts before the
+        start)."""
+        self.settings = dataclasses.replace(self.settings, **changed)
+        self._stepper.max_dv_m_s = self.settings.max_dv_m_s
+        self._stepper.lead_s = self.settings.max_lead_steps * self.settings.output_step_s
+        self.get_logger().info('set ' + ', '.join(f'{k} = {v!r}' for k, v in changed.items()))
+        self._resume()      # a larger lead may let a held-back step go
 
     def _build_propagator(self):
         from ..forces import DragConfig, ForceModelConfig

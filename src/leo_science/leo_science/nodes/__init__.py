@@ -6,26 +6,16 @@ BRDF_FRAME = 'brdf'
 GEOCENTRIC_FRAME = 'geocentric'
 #: Per-step flags of the companions' views.
 IN_BAND_TOPIC = '/science/in_band'
-#: The target's latitude, longitude and Sun zenith.
+#: The target's latitude, longitude and Sun zenith (sensor_msgs/JointState, rad;
+#: leo_science.records.TARGET_NAMES).
 TARGET_TOPIC = '/science/target'
+#: Every companion's view zenith and azimuth and the Sun zenith (sensor_msgs/JointState, rad;
+#: leo_science.records.angle_names).
+ANGLES_TOPIC = '/science/angles'
+#: Every surface's fluxes [W/m^2] and relative errors on the steps that count
+#: (sensor_msgs/JointState; leo_science.records.flux_names).
+FLUX_TOPIC = '/science/flux'
 
 
 def line_of_sight_topic(sc: str) -> str:
     return f'/science/{sc}/line_of_sight'
-
-
-def angles_topic(sc: str) -> str:
-    return f'/science/{sc}/angles'
-
-
-def _topic_name(surface: str) -> str:
-    # ROS names allow [A-Za-z0-9_]: 'plowed-field' -> 'plowed_field'.
-    return surface.replace('-', '_')
-
-
-def flux_topic(surface: str) -> str:
-    return f'/science/flux/{_topic_name(surface)}/value'
-
-
-def flux_error_topic(surface: str) -> str:
-    return f'/science/flux/{_topic_name(surface)}/error'

@@ -1,10 +1,11 @@
 """Just enough CDR (XCDR1, the ROS 2 default encoding) for the science node's hot path.
 
-The node reads ~6 state messages and writes ~10 science messages per step; building and
+The node reads ~4 state messages and writes ~3 science messages per step; building and
 parsing full Python message objects costs more than the science itself. These helpers read
 the stamp and position of a serialized nav_msgs/Odometry and write serialized
-geometry_msgs/Vector3Stamped and PointStamped (same layout: a std_msgs/Header, then three
-float64) and diagnostic_msgs/DiagnosticArray (statuses without key/values), following
+geometry_msgs/Vector3Stamped (a std_msgs/Header, then three float64), sensor_msgs/JointState
+(the science records, :class:`JointStateWriter`), visualization_msgs/MarkerArray and
+diagnostic_msgs/DiagnosticArray (statuses without key/values), following
 the OMG DDS-XTypes 1.3 / CDR rules: a 4-byte encapsulation header (0x0000 big-endian,
 0x0001 little-endian), primitives aligned to their size from the start of the body,
 strings as uint32 length (with the NUL) plus bytes. Tests compare both ways with
@@ -63,6 +64,41 @@ class StampedTripleWriter:
         sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
         return b''.join((_LE_HEADER, struct.pack('<iI', sec, nanosec), self._frame, self._pad,
                          struct.pack('<3d', x, y, z)))
+
+
+class JointStateWriter:
+    """Serializes sensor_msgs/JointState records with one frame id and one list of names:
+    header, ``name``, ``position`` (the values), empty ``velocity`` and ``effort``.
+
+    Everything but the stamp and the values is fixed, so it is written once; every padding
+    byte is zero (rclpy's serializer leaves them uninitialised, which would make two runs'
+    bags differ). The body always ends 4-aligned (two uint32 counts after the float64
+    values), so no trailing padding is needed (XCDR1, OMG DDS-XTypes 1.3, 7.4.3.5).
+    """
+
+    _STAMP = struct.Struct('<iI')
+
+    def __init__(self, frame_id: str, names):
+        body = _Body()
+        body.stamp(0)
+        body.string(frame_id)
+        body.uint32(len(names))
+        for name in names:
+            body.string(name)
+        body.uint32(len(names))                 # position: one value per name
+        body.align(8)
+        self._fixed = body.bytes()[4 + 8:]      # after the encapsulation header and stamp
+        self._values = struct.Struct(f'<{len(names)}d')
+        self.size = len(names)
+
+    def serialize(self, stamp_ns: int, values) -> bytes:
+        """The record of ``values`` (one float per name) stamped ``stamp_ns`` [ns]."""
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        return b''.join((_LE_HEADER, self._STAMP.pack(sec, nanosec), self._fixed,
+                         self._values.pack(*values), _EMPTY_VELOCITY_AND_EFFORT))
+
+
+_EMPTY_VELOCITY_AND_EFFORT = bytes(8)
 
 
 class _Body:

@@ -23,13 +23,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PointStamped, Vector3Stamped
+from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from leo_dynamics.constants import TOP_OF_ATMOSPHERE_ALTITUDE
@@ -44,10 +45,12 @@ from ..brdf import DEFAULT_SURFACES
 from ..geometry import DEFAULT_LATITUDE_BAND_DEG
 from ..markers import Trails, formation_markers, orbit_period_s, positions_rtn, target_rtn
 from ..processor import ScienceConfig, ScienceProcessor
-from ._cdr import (StampedTripleWriter, diagnostic_array, odometry_stamp_and_position,
-                   odometry_stamp_position_velocity)
-from . import (BRDF_FRAME, GEOCENTRIC_FRAME, IN_BAND_TOPIC, TARGET_TOPIC, angles_topic,
-               flux_error_topic, flux_topic, line_of_sight_topic)
+from ..records import (TARGET_NAMES, angle_names, angle_values, flux_names, flux_values,
+                       target_values)
+from ._cdr import (JointStateWriter, StampedTripleWriter, diagnostic_array,
+                   odometry_stamp_and_position, odometry_stamp_position_velocity)
+from . import (ANGLES_TOPIC, BRDF_FRAME, FLUX_TOPIC, GEOCENTRIC_FRAME, IN_BAND_TOPIC,
+               TARGET_TOPIC, line_of_sight_topic)
 from .markers import MARKERS_TOPIC, serialized_marker_array
 
 #: Steps between two /formation/markers (one MarkerArray costs ~1 ms to build: every 30 min of
@@ -185,15 +188,11 @@ class ScienceNode(Node):
         self._los_pubs = {sc: self.create_publisher(Vector3Stamped, line_of_sight_topic(sc),
                                                     GRAPH_QOS)
                           for sc in cfg.companions} if self.settings.line_of_sight else {}
-        self._angle_pubs = {sc: self.create_publisher(Vector3Stamped, angles_topic(sc),
-                                                      GRAPH_QOS) for sc in cfg.companions}
-        self._target_pub = self.create_publisher(PointStamped, TARGET_TOPIC, GRAPH_QOS)
+        # One named-value record per topic and step, SI (leo_science.records, TOPICS.md).
+        self._angles_pub = self.create_publisher(JointState, ANGLES_TOPIC, GRAPH_QOS)
+        self._target_pub = self.create_publisher(JointState, TARGET_TOPIC, GRAPH_QOS)
         self._in_band_pub = self.create_publisher(DiagnosticArray, IN_BAND_TOPIC, GRAPH_QOS)
-        self._flux_pubs = {name: (self.create_publisher(Vector3Stamped, flux_topic(name),
-                                                        GRAPH_QOS),
-                                  self.create_publisher(Vector3Stamped, flux_error_topic(name),
-                                                        GRAPH_QOS))
-                           for name in cfg.surfaces}
+        self._flux_pub = self.create_publisher(JointState, FLUX_TOPIC, GRAPH_QOS)
         self._markers_pub = (self.create_publisher(MarkerArray, MARKERS_TOPIC, GRAPH_QOS)
                              if self.settings.markers_every else None)
         self._trails = Trails()
@@ -211,14 +210,14 @@ class ScienceNode(Node):
         #: Steps processed and messages published so far.
         self.processed = 0
         self.published = 0
-        self._brdf_writer = StampedTripleWriter(BRDF_FRAME)
-        self._plain_writer = StampedTripleWriter('')
-        self._target_writer = StampedTripleWriter(GEOCENTRIC_FRAME)
+        self._los_writer = StampedTripleWriter(BRDF_FRAME)
+        self._angles_writer = JointStateWriter(BRDF_FRAME, angle_names(cfg.companions))
+        self._target_writer = JointStateWriter(GEOCENTRIC_FRAME, TARGET_NAMES)
+        self._flux_writer = JointStateWriter('', flux_names(cfg.surfaces))
         # Messages published per topic, and the earliest stamp a later message can have.
-        flux_pubs = [p for pair in self._flux_pubs.values() for p in pair]
         markers = [self._markers_pub] if self._markers_pub is not None else []
-        self._counts = {pub: 0 for pub in [*self._los_pubs.values(), *self._angle_pubs.values(),
-                                           self._target_pub, self._in_band_pub, *flux_pubs,
+        self._counts = {pub: 0 for pub in [*self._los_pubs.values(), self._angles_pub,
+                                           self._target_pub, self._in_band_pub, self._flux_pub,
                                            *markers]}
         self._low_ns = 0
         self._reported = 0
@@ -343,26 +342,18 @@ class ScienceNode(Node):
         self._publish_progress()
 
     def _rows(self, batch) -> list:
-        """Per step, the plain floats and flags to publish (converted once per batch)."""
+        """Per step, the plain floats (SI: rad, W/m^2) and flags to publish (converted once
+        per batch)."""
+        cfg = self._processor.config
         views = []
         for sc, view in batch.views.items():
-            reason = view.reasons()
-            views.append(list(zip(
-                [sc] * view.theta.size, view.line_of_sight_brdf.tolist(),
-                np.rad2deg(view.theta).tolist(), np.rad2deg(view.phi).tolist(),
-                np.rad2deg(view.kappa).tolist(), view.in_band.tolist(), reason.tolist())))
-        target = np.rad2deg(np.stack([batch.target_latitude, batch.target_longitude,
-                                      batch.sun_zenith], axis=1)).tolist()
-        flux = []
-        for name in self._flux_pubs:
-            f = batch.flux[name]
-            flux.append(list(zip(
-                np.stack([f.reference, f.estimate['formation'], f.estimate['ideal_array']],
-                         axis=1).tolist(),
-                np.stack([f.error['formation'], f.error['formation_exact_azimuth'],
-                          f.error['ideal_array']], axis=1).tolist())))
+            views.append(list(zip([sc] * view.theta.size, view.line_of_sight_brdf.tolist(),
+                                  view.in_band.tolist(), view.reasons().tolist())))
+        angles = angle_values(batch, cfg.companions).tolist()
+        target = target_values(batch).tolist()
+        flux = flux_values(batch, cfg.surfaces).tolist()
         scored = batch.scored.tolist()
-        return [([v[k] for v in views], target[k], scored[k], [f[k] for f in flux])
+        return [([v[k] for v in views], angles[k], target[k], scored[k], flux[k])
                 for k in range(len(scored))]
 
     def _publish(self, publisher, data: bytes) -> None:
@@ -374,24 +365,19 @@ class ScienceNode(Node):
         self._counts[publisher] += 1
 
     def _publish_step(self, row, stamp: int) -> None:
-        views, target, scored, flux = row
-        brdf = self._brdf_writer.serialize
+        views, angles, target, scored, flux = row
         statuses = []
-        for sc, los, theta, phi, kappa, in_band, reason in views:
+        for sc, los, in_band, reason in views:
             if self._los_pubs:
-                self._publish(self._los_pubs[sc], brdf(stamp, *los))
-            self._publish(self._angle_pubs[sc], brdf(stamp, theta, phi, kappa))
+                self._publish(self._los_pubs[sc], self._los_writer.serialize(stamp, *los))
             statuses.append((_OK if in_band else _WARN, f'science/{sc}', reason, sc))
+        self._publish(self._angles_pub, self._angles_writer.serialize(stamp, angles))
         if self.settings.in_band_every_step or statuses != self._last_flags:
             self._publish(self._in_band_pub, diagnostic_array(stamp, statuses))
             self._last_flags = statuses
-        self._publish(self._target_pub, self._target_writer.serialize(stamp, *target))
-        if not scored:
-            return
-        plain = self._plain_writer.serialize
-        for (value_pub, error_pub), (values, errors) in zip(self._flux_pubs.values(), flux):
-            self._publish(value_pub, plain(stamp, *values))
-            self._publish(error_pub, plain(stamp, *errors))
+        self._publish(self._target_pub, self._target_writer.serialize(stamp, target))
+        if scored:
+            self._publish(self._flux_pub, self._flux_writer.serialize(stamp, flux))
 
 
 def main(args=None) -> None:
