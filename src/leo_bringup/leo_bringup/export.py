@@ -45,7 +45,7 @@ ORIGINATOR = 'LEO-BRDF-SIM'
 CSV_COLUMNS = ('epoch_utc', 'spacecraft', 'frame', 'x_km', 'y_km', 'z_km', 'vx_km_s',
                'vy_km_s', 'vz_km_s')
 
-_STATE_TOPIC = re.compile(r'^/formation/([^/]+)/state$')
+_STATE_TOPIC = re.compile(r'^/formation/([^/]+)/state$')   # in the run's namespace
 
 
 @dataclass
@@ -90,8 +90,9 @@ def _frame_id(data: bytes) -> str:
 
 
 def read_bag_states(bag, spacecraft: Sequence[str] | None = None):
-    """Every ``/formation/<sc>/state`` of a bag: ({sc: (t_ns (N,), states (N, 6) [m, m/s] in
-    ``eci``)}, :class:`leo_bringup.bag.BagInfo`).
+    """Every ``/formation/<sc>/state`` of a bag (under the run's namespace, if it had one,
+    :func:`leo_bringup.namespaces.bag_namespace`): ({sc: (t_ns (N,), states (N, 6) [m, m/s]
+    in ``eci``)}, :class:`leo_bringup.bag.BagInfo`).
 
     States are sorted by stamp; a stamp published twice keeps its last state. Raises
     :class:`InputError` (``bag``, ``--spacecraft``) for a bag without states, a spacecraft it
@@ -101,8 +102,11 @@ def read_bag_states(bag, spacecraft: Sequence[str] | None = None):
     from .summary import _raw_messages, odometry_state
     info = bag_info(bag)
     check_ros2_bag(info, info.path)
+    from .namespaces import bag_namespace, in_namespace, without_namespace
+    namespace = bag_namespace(info.path, [t.name for t in info.topics])
     available = sorted(m.group(1) for t in info.topics
-                       if (m := _STATE_TOPIC.match(t.name)) and t.message_count)
+                       if (m := _STATE_TOPIC.match(without_namespace(t.name, namespace)))
+                       and t.message_count)
     if not available:
         raise InputError('bag', f'{info.path} has no /formation/<sc>/state messages; allowed: '
                                 f'a bag recorded by leo sim')
@@ -110,7 +114,7 @@ def read_bag_states(bag, spacecraft: Sequence[str] | None = None):
     for sc in wanted:
         if sc not in available:
             raise InputError('--spacecraft', f'got {sc!r}; allowed: {", ".join(available)}')
-    topics = {f'/formation/{sc}/state': sc for sc in wanted}
+    topics = {in_namespace(f'/formation/{sc}/state', namespace): sc for sc in wanted}
     stamps: dict[str, list] = {sc: [] for sc in wanted}
     rows: dict[str, list] = {sc: [] for sc in wanted}
     for _schema, topic, data in _raw_messages(info, list(topics)):

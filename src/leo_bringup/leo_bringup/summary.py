@@ -233,14 +233,17 @@ def read_run_series(bag_path, scenario, step_s: float = GEOMETRY_STEP_S,
     output_ns = int(round(scenario.output_step_s * 1e9))
     n_steps = max(1, math.ceil(scenario.duration_s / scenario.output_step_s - 1e-9))
     stride = max(1, math.ceil(step_s / scenario.output_step_s), math.ceil(n_steps / max_samples))
-    state_topics = {f'/formation/{sc}/state': sc for sc in names}
-    angle_topics = {f'/science/{sc}/angles': sc for sc in scenario.maneuverable}
-    in_band_topic = '/science/in_band'
+    info = bag_info(bag_path)
+    from .namespaces import bag_namespace, in_namespace
+    # A namespaced run's topics are under its namespace (leo sim --namespace).
+    ns = bag_namespace(bag_path, [t.name for t in info.topics])
+    state_topics = {in_namespace(f'/formation/{sc}/state', ns): sc for sc in names}
+    angle_topics = {in_namespace(f'/science/{sc}/angles', ns): sc for sc in scenario.maneuverable}
+    in_band_topic = in_namespace('/science/in_band', ns)
     kept = {sc: (array('q'), array('d')) for sc in names}
     last = {}
     angles = {sc: (array('q'), array('d')) for sc in angle_topics.values()}
     flags: list = []
-    info = bag_info(bag_path)
     decode_flags = None
     for schema, topic, data in _raw_messages(
             info, list(state_topics) + list(angle_topics) + [in_band_topic]):
