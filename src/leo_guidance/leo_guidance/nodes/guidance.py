@@ -26,40 +26,50 @@ import math
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 
 from leo_dynamics.constants import EARTH_MODELS
+from leo_dynamics.forces import DRAG_MODELS, ZONAL_DEGREES
 from leo_dynamics.nodes import (GRAPH_QOS, LATCHED_QOS, PROGRESS_QOS, horizon_topic,
                                 maneuver_topic, set_stamp, spin_main, stamp_ns,
                                 state_topic)
+from leo_dynamics.nodes.parameters import Param, ParameterTable, declare
 from leo_dynamics.nodes.protocol import (HorizonDeclaration, Progress, horizon_to_message,
                                          progress_to_message, progress_topic)
 from leo_dynamics.protocol import DONE_NS
 from leo_dynamics.timescales import EpochClock
+from leo_dynamics.validation import InputError
 
 from ..controllers import ControllerContext, make_controller
 
-_PARAMETERS = {
-    'controller': ('none', 'registered controller name'),
-    'controller_params': ('{}', 'controller parameters as a JSON object'),
-    'spacecraft': (['ref', 'leo1', 'leo2', 'leo3'], 'published spacecraft'),
-    'maneuverable': (['leo1', 'leo2', 'leo3'], 'spacecraft the controller may command'),
-    'epoch': ('2000-01-01T00:00:00Z', 'scenario epoch, UTC'),
-    'output_step_s': (60.0, 'state publication step [s]'),
-    'duration_s': (86400.0, 'length of the run [s]'),
-    'earth': ('jgm2', 'Earth model of the run'),
-    'zonal_degree': (2, 'zonal harmonics of the run: 0 = two-body, 2..6 = J2..Jn'),
-    'drag_model': ('', 'atmosphere model of the run, empty for no drag'),
-    'rtol': (0.0, 'integrator tolerance of the run, 0 for the library default'),
-    'initial_states': ([0.0], 'N x 6 initial states [m, m/s] in eci, row-major, in '
-                              'spacecraft order (empty: not given)'),
-    'designed_states': ([0.0], 'N x 6 designed states at the epoch [m, m/s] in eci, '
-                               'row-major, in spacecraft order (empty: not given)'),
-}
+#: The node's parameters, its one definition (descriptors, start checks, yaml file:
+#: config/guidance.yaml). All read-only: the controller is built from them once, at the start.
+PARAMETERS = ParameterTable(
+    Param('controller', 'none', 'registered controller name, or a sequence a,b (leo '
+                                'controllers lists them)'),
+    Param('controller_params', '{}', 'controller parameters as a JSON object'),
+    Param('spacecraft', ['ref', 'leo1', 'leo2', 'leo3'], 'published spacecraft'),
+    Param('maneuverable', ['leo1', 'leo2', 'leo3'], "spacecraft the controller may command "
+                                                    "('': none)"),
+    Param('epoch', '2000-01-01T00:00:00Z', 'scenario epoch, UTC'),
+    Param('output_step_s', 60.0, 'state publication step', 's', '(0, inf)'),
+    Param('duration_s', 86400.0, 'length of the run', 's', '(0, inf)'),
+    Param('earth', 'jgm2', 'Earth model of the run', choices=tuple(EARTH_MODELS)),
+    Param('zonal_degree', 2, 'zonal harmonics of the run: 0 = two-body, 2..6 = J2..Jn',
+          choices=ZONAL_DEGREES),
+    Param('drag_model', '', "atmosphere model of the run ('': no drag)",
+          choices=('', *DRAG_MODELS)),
+    Param('rtol', 0.0, 'integrator tolerance of the run, 0 for the library default', '',
+          '[0, 1)'),
+    Param('initial_states', [0.0], 'N x 6 initial states in eci, row-major, in spacecraft '
+                                   'order (one number: not given)', 'm, m/s', '(-inf, inf)'),
+    Param('designed_states', [0.0], 'N x 6 designed states at the epoch in eci, row-major, in '
+                                    'spacecraft order (one number: not given)', 'm, m/s',
+          '(-inf, inf)'),
+)
 
 
 def _states_by_name(names, flat) -> dict:
@@ -83,11 +93,9 @@ class GuidanceNode(Node):
 
     def __init__(self, controller=None, *, node_name: str = 'guidance', **node_kwargs):
         super().__init__(node_name, **node_kwargs)
-        for name, (default, description) in _PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        p = {name: self.get_parameter(name).value for name in _PARAMETERS}
+        p = declare(self, PARAMETERS)
         self.spacecraft = tuple(p['spacecraft'])
-        self.maneuverable = tuple(p['maneuverable'])
+        self.maneuverable = tuple(sc for sc in p['maneuverable'] if sc)
         self.output_step_s = float(p['output_step_s'])
         self.end_s = float(p['duration_s'])
         self._epoch = EpochClock(p['epoch'])
@@ -99,8 +107,12 @@ class GuidanceNode(Node):
                 drag_model=p['drag_model'] or None, rtol=float(p['rtol']) or None,
                 initial_states=_states_by_name(self.spacecraft, p['initial_states']),
                 designed_states=_states_by_name(self.spacecraft, p['designed_states']))
-            controller = make_controller(p['controller'], json.loads(p['controller_params']),
-                                         context)
+            try:
+                params = json.loads(p['controller_params'])
+            except ValueError as err:
+                raise InputError('controller_params', f'got {p["controller_params"]!r}: not '
+                                                      f'JSON ({err})') from None
+            controller = make_controller(p['controller'], params, context)
         self.controller = controller
         self.controller_name = getattr(controller, 'name', p['controller'])
         # Planning that needs no state (a deployment search from the scenario's initial
