@@ -57,10 +57,10 @@ from ..protocol import (DONE_NS, AppliedBurn, Progress, PropagatorStatus, Protoc
                         RejectedBurn)
 from ..stepping import Stepper, output_grid
 from ..timescales import EpochClock
-from . import (CLOCK_TOPIC, GRAPH_QOS, HOLD_BACK_LIMIT_S, LATCHED_QOS, PACE_TOPIC,
-               PROGRESS_QOS, STATUS_TOPIC, applied_topic, clock_cdr, horizon_topic,
-               maneuver_topic, publish_held_back, rejected_topic, relative_topic, spin_main,
-               stamp_ns, state_topic)
+from . import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, GRAPH_QOS, HOLD_BACK_LIMIT_S, LATCHED_QOS,
+               PACE_TOPIC, PROGRESS_QOS, STATUS_TOPIC, applied_topic, clock_cdr,
+               horizon_topic, maneuver_topic, publish_held_back, rejected_topic,
+               relative_child_frame, relative_topic, spin_main, stamp_ns, state_topic)
 from .protocol import (applied_to_message, horizon_from_message, progress_from_message,
                        progress_to_message, progress_topic, rejected_to_message,
                        status_to_message)
@@ -129,8 +129,9 @@ PARAMETERS = ParameterTable(
 )
 
 
-#: Own topics no recorder is waited for: the pacing echo (hidden), rclpy's per-node topics.
-_UNRECORDED = (PACE_TOPIC, '/rosout', '/parameter_events')
+#: Own topics no recorder is waited for: rclpy's per-node topics (and the pacing echo,
+#: hidden, whose name depends on the namespace).
+_UNRECORDED = ('/rosout', '/parameter_events')
 
 
 @dataclass(frozen=True)
@@ -259,6 +260,10 @@ class PropagatorNode(Node):
         self._rejected_pubs = {sc: self.create_publisher(DiagnosticArray, rejected_topic(sc),
                                                          GRAPH_QOS) for sc in s.maneuverable}
         self._status_pub = self.create_publisher(DiagnosticArray, STATUS_TOPIC, LATCHED_QOS)
+        # The same status for the ROS diagnostics aggregator (absolute topic, named after
+        # this node's fully qualified name).
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                      LATCHED_QOS)
         self._progress_pub = self.create_publisher(DiagnosticArray, progress_topic(node_name),
                                                    PROGRESS_QOS)
         self._relative_index = self._index.get(s.relative_to) if s.relative_to else None
@@ -267,7 +272,7 @@ class PropagatorNode(Node):
             frame = f'{s.relative_to}/rtn'
             self._relative = [
                 (k, self.create_publisher(Odometry, relative_topic(sc), GRAPH_QOS),
-                 _OdometryCdr(frame, sc))
+                 _OdometryCdr(frame, relative_child_frame(sc)))
                 for k, sc in enumerate(s.spacecraft) if sc != s.relative_to]
             self._relative_others = [k for k, _pub, _template in self._relative]
         for sc in s.maneuverable:
@@ -406,7 +411,8 @@ class PropagatorNode(Node):
     def _other_pubs(self) -> list:
         states = {pub.topic_name for pub in self._state_pubs}
         return [pub for pub in self.publishers
-                if pub.topic_name not in states and pub.topic_name not in _UNRECORDED]
+                if pub.topic_name not in states and pub.topic_name not in _UNRECORDED
+                and pub is not self._pace_pub]
 
     def allowed_until(self) -> float:
         """The latest time [s] every registered controller has committed its burns for."""
@@ -524,14 +530,16 @@ class PropagatorNode(Node):
         """What this node has published so far, for the recorder (``Progress``): every later
         message is logged at the current sample time or after, except the rejections of
         burns not yet settled (logged at the sample that commanded them)."""
-        counts = {CLOCK_TOPIC: self._clocks, STATUS_TOPIC: self._status_count}
+        counts = {self._clock_pub.topic_name: self._clocks,
+                  self._status_pub.topic_name: self._status_count,
+                  self._diagnostics_pub.topic_name: self._status_count}
         for pub in self._state_pubs:
             counts[pub.topic_name] = self._samples
         for _k, pub, _template in self._relative:
             counts[pub.topic_name] = self._samples
         for sc in self.settings.maneuverable:
-            counts[applied_topic(sc)] = self._applied_count[sc]
-            counts[rejected_topic(sc)] = self._rejected_count[sc]
+            counts[self._applied_pubs[sc].topic_name] = self._applied_count[sc]
+            counts[self._rejected_pubs[sc].topic_name] = self._rejected_count[sc]
         low = DONE_NS if self.finished else self._epoch.unix_ns(self.t)
         return Progress(self.get_name(), counts, low, dict(self._stepper.settled))
 
@@ -627,7 +635,8 @@ class PropagatorNode(Node):
             self.rejected.append(burn)
             self.get_logger().warning(f'rejected burn for {burn.sc} at t = '
                                       f'{burn.epoch_s:.9g} s: {burn.reason}')
-            self._rejected_pubs[burn.sc].publish(rejected_to_message(burn, self._epoch))
+            self._rejected_pubs[burn.sc].publish(rejected_to_message(burn, self._epoch,
+                                                                     self.get_namespace()))
             self._rejected_count[burn.sc] += 1
             self.published += 1
 
@@ -659,6 +668,9 @@ class PropagatorNode(Node):
         status = PropagatorStatus(state, self.t, self.end_s, self.published, message)
         self._status_pub.publish(status_to_message(status, self._epoch, self.get_name(),
                                                    error=error))
+        self._diagnostics_pub.publish(status_to_message(
+            status, self._epoch, self.get_name(), error=error,
+            name=self.get_fully_qualified_name()))
         self._status_count += 1
 
 
