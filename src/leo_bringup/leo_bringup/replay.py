@@ -200,10 +200,10 @@ def _coerce_science(params: dict) -> dict:
     return out
 
 
-def _states_available(info, scenario) -> list[str]:
-    from leo_dynamics.nodes import state_topic
+def _states_available(info, scenario, namespace: str = '') -> list[str]:
+    from leo_dynamics.nodes import absolute, state_topic
     counts = {t.name: t.message_count for t in info.topics}
-    topics = [state_topic(sc) for sc in scenario.names]
+    topics = [absolute(state_topic(sc), namespace) for sc in scenario.names]
     missing = [t for t in topics if not counts.get(t)]
     if missing:
         raise InputError('--replay', f'{info.path} has no states on {missing[0]} (of the '
@@ -213,13 +213,16 @@ def _states_available(info, scenario) -> list[str]:
 
 
 def applied_records(bag_path, scenario) -> list[tuple]:
-    """The burns flown in a recorded run, from its ``maneuver_applied`` messages."""
-    from leo_dynamics.nodes import applied_topic
+    """The burns flown in a recorded run, from its ``maneuver_applied`` messages (under the
+    run's namespace, if it had one)."""
+    from leo_dynamics.nodes import absolute, applied_topic
     from leo_dynamics.nodes.protocol import applied_from_message
     from leo_dynamics.timescales import EpochClock
     from .bag import read_ros_messages
+    from .namespaces import bag_namespace
     clock = EpochClock(scenario.epoch)
-    topics = {applied_topic(sc): sc for sc in scenario.maneuverable}
+    namespace = bag_namespace(bag_path)
+    topics = {absolute(applied_topic(sc), namespace): sc for sc in scenario.maneuverable}
     return [applied_from_message(topics[topic], msg, clock).as_record()
             for topic, _ns, msg in read_ros_messages(bag_path, list(topics))]
 
@@ -227,11 +230,13 @@ def applied_records(bag_path, scenario) -> list[tuple]:
 def commanded_burns(bag_path, scenario) -> list[dict]:
     """The burns commanded on ``/formation/<sc>/maneuver`` in a bag: spacecraft, epoch [s],
     frame, dv [m/s] as commanded and the sim time it was commanded at (its log time) [s]."""
-    from leo_dynamics.nodes import maneuver_topic, stamp_ns
+    from leo_dynamics.nodes import absolute, maneuver_topic, stamp_ns
     from leo_dynamics.timescales import EpochClock
     from .bag import read_ros_messages
+    from .namespaces import bag_namespace
     clock = EpochClock(scenario.epoch)
-    topics = {maneuver_topic(sc): sc for sc in scenario.maneuverable}
+    namespace = bag_namespace(bag_path)
+    topics = {absolute(maneuver_topic(sc), namespace): sc for sc in scenario.maneuverable}
     out = []
     for topic, ns, msg in read_ros_messages(bag_path, list(topics)):
         v = msg.vector
@@ -308,7 +313,10 @@ def replay(bag, *, nodes: Sequence[str] = ('science',), scenario=None,
         if node not in nodes:
             raise InputError('--set', f'{key} applies to --nodes {node} only')
     scenario = with_settings(scenario, settings)
-    state_topics = _states_available(info, scenario)
+    # A namespaced run is replayed in its namespace (its topics and /clock under it).
+    from .namespaces import bag_namespace
+    namespace = bag_namespace(bag_path, [t.name for t in info.topics])
+    state_topics = _states_available(info, scenario, namespace)
     if not info.complete:
         warn(f'{bag_path} is incomplete (damaged or its writer was killed); replaying it up to '
              f'the damage')
@@ -322,17 +330,18 @@ def replay(bag, *, nodes: Sequence[str] = ('science',), scenario=None,
                            env['ROS_AUTOMATIC_DISCOVERY_RANGE']}):
             return _replay_in_process(bag_path, info, scenario, nodes, state_topics, out,
                                       lease.domain_id, progress=progress, warn=warn,
-                                      settings=settings)
+                                      settings=settings, namespace=namespace)
     finally:
         lease.release()
 
 
 def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out: Path,
-                       domain_id: int, *, progress, warn, settings) -> RunResult:
+                       domain_id: int, *, progress, warn, settings,
+                       namespace: str = '') -> RunResult:
     import rclpy
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
-    from leo_dynamics.nodes import CLOCK_TOPIC
+    from leo_dynamics.nodes import clock_topic
     from leo_dynamics.timescales import EpochClock
     from .bag import LEO_METADATA, BagWriter, iter_bag
     from .cli import RunFailure
@@ -341,7 +350,7 @@ def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out:
     from .replay_source import ReplaySource
     from .runner import (FINAL_COUNTS_TIMEOUT_S, SLICE_S, _parameters, _Signals, _Slicer,
                          bag_metadata, close_bag, events_executor, guidance_parameters,
-                         node_topics, outcome, recording_plan, science_parameters,
+                         node_options, node_topics, outcome, recording_plan, science_parameters,
                          wait_for_graph)
 
     bag_out, tmp_path, summary_path = out / 'run.mcap', out / 'run.mcap.tmp', out / 'summary.json'
@@ -353,17 +362,19 @@ def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out:
     total_s = max(0.0, clock.t_from_unix_ns(info.end_ns)) if info.end_ns else 0.0
 
     def messages():
-        for _schema, channel, message in iter_bag(bag_path, [CLOCK_TOPIC, *state_topics],
+        for _schema, channel, message in iter_bag(bag_path,
+                                                  [clock_topic(namespace), *state_topics],
                                                   on_warning=warn, warn_incomplete=False):
             yield channel.topic, message.log_time, message.data
 
     context = Context()
     rclpy.init(context=context, domain_id=domain_id,
                signal_handler_options=SignalHandlerOptions.NO)
-    common = {'context': context, 'start_parameter_services': False}
+    common = {'context': context, 'start_parameter_services': False,
+              **node_options(namespace)}
     writer = BagWriter(tmp_path)
     # What its states are and how to rebuild the scenario (a replay of the replay).
-    writer.set_metadata(LEO_METADATA, {**bag_metadata(scenario),
+    writer.set_metadata(LEO_METADATA, {**bag_metadata(scenario, namespace),
                                        **({'settings': json.dumps(settings)} if settings else {})})
     source = recorder = science = guidance = executor = None
     all_nodes = []
@@ -386,7 +397,8 @@ def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out:
             science = ScienceNode(parameter_overrides=_parameters(params), **common)
             all_nodes.append(science)
         topics = sorted({t for node in all_nodes for t in node_topics(node)})
-        plan = recording_plan(scenario, {n.get_name(): node_topics(n) for n in all_nodes})
+        plan = recording_plan(scenario, {n.get_name(): node_topics(n) for n in all_nodes},
+                              namespace)
         recorder = RecorderNode(writer, topics=topics, initial_time_ns=start_ns, discover=False,
                                 **plan, **common)
         executor = events_executor(context)

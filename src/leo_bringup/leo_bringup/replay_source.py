@@ -60,7 +60,10 @@ class ReplaySource(Node):
         self._messages = messages
         self._clock = clock
         self.pacer = pacer
-        self._pubs = {CLOCK_TOPIC: self.create_publisher(ClockMsg, CLOCK_TOPIC, GRAPH_QOS)}
+        # /clock, or the namespace's remapped clock (the bag's name for it).
+        clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, GRAPH_QOS)
+        self._clock_topic = clock_pub.topic_name
+        self._pubs = {self._clock_topic: clock_pub}
         for topic in state_topics:
             self._pubs[topic] = self.create_publisher(Odometry, topic, GRAPH_QOS)
         self._state_topics = tuple(state_topics)
@@ -118,7 +121,7 @@ class ReplaySource(Node):
                 publish_held_back(publisher, data)
             self.counts[topic] += 1
             self._last_ns = ns
-            if topic != CLOCK_TOPIC:
+            if topic != self._clock_topic:
                 self._last_state_ns = ns
             sent += 1
             self._next = next(self._messages, None)
