@@ -17,6 +17,9 @@ def check_replay_args(args) -> None:
     for option, value in (('--days', args.days), ('--max-dv', args.max_dv)):
         if value is not None:
             raise InputError(option, 'not used with --replay (the bag sets the states)')
+    if getattr(args, 'namespace', None) is not None:
+        raise InputError('--namespace', 'not used with --replay (a bag is replayed in the '
+                                        'namespace it was recorded in)')
     from ..replay import parse_nodes, parse_settings
     parse_nodes(args.nodes or 'science')
     parse_settings(args.set)

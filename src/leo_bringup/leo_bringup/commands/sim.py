@@ -34,6 +34,11 @@ def register(subparsers) -> None:
                         help='run each node in its own process (same DDS domain)')
     parser.add_argument('--domain-id', type=int, default=None,
                         help='ROS_DOMAIN_ID to use (default: a free one is leased)')
+    parser.add_argument('--namespace', default=None, metavar='NS',
+                        help='ROS namespace of every node of the run (e.g. /formation_a): the '
+                             'topics resolve under it and /clock is remapped to NS/clock, so '
+                             'formations in other namespaces can share the --domain-id '
+                             '(default: none)')
     parser.add_argument('--no-localhost-only', action='store_true',
                         help='let DDS discovery reach beyond this host')
     parser.add_argument('--controller-timeout', type=float, default=30.0, metavar='S',
@@ -76,7 +81,7 @@ def register(subparsers) -> None:
 #: run()'s argument names -> the options a user typed, for error messages.
 _OPTIONS = {'days': '--days', 'controller': '--controller', 'domain_id': '--domain-id',
             'controller_timeout_s': '--controller-timeout', 'max_dv_m_s': '--max-dv',
-            'out_dir': '--out'}
+            'out_dir': '--out', 'namespace': '--namespace'}
 
 
 def handle(args) -> int:
@@ -136,7 +141,8 @@ def _run(args, scenario, out_dir, domain_id) -> int:
                              domain_id=domain_id, progress=bar,
                              controller_timeout_s=args.controller_timeout,
                              max_dv_m_s=args.max_dv,
-                             localhost_only=not args.no_localhost_only)
+                             localhost_only=not args.no_localhost_only,
+                             namespace=args.namespace or '')
         except InputError as err:
             if err.field in _OPTIONS:   # name the option, not the API argument
                 raise InputError(_OPTIONS[err.field], err.message) from None
