@@ -20,9 +20,10 @@ from pathlib import Path
 import foxglove.layouts as fl
 
 from leo_science.nodes.markers import MARKERS_FRAME, MARKERS_TOPIC
-from leo_dynamics.nodes import applied_topic
+from leo_dynamics.nodes import absolute, applied_topic
 from leo_science.brdf import SURFACES
-from leo_science.nodes import angles_topic, flux_error_topic
+from leo_science.nodes import ANGLES_TOPIC, FLUX_TOPIC
+from leo_science.records import angle_names, flux_names
 
 OUT = Path(__file__).resolve().with_name('leo_formation.json')
 COMPANIONS = ('leo1', 'leo2', 'leo3')
@@ -35,12 +36,14 @@ DV_TOPIC = '/studio_script/cumulative_dv'
 
 _FIELDS = ' '.join(f'{sc}: number;' for sc in COMPANIONS)
 _ZEROS = ', '.join(f'{sc}: 0' for sc in COMPANIONS)
-_INPUT = ' | '.join(f'Input<"{applied_topic(sc)}">' for sc in COMPANIONS)
+#: The topics as a run without a namespace records them (the nodes' names are relative).
+APPLIED = [absolute(applied_topic(sc)) for sc in COMPANIONS]
+_INPUT = ' | '.join(f'Input<"{topic}">' for topic in APPLIED)
 DV_SCRIPT = f"""// Cumulative |dv| per spacecraft [m/s] from the applied burns (eci, m/s).
 // Written by foxglove/make_layout.py.
 import {{ Input }} from "./types";
 
-export const inputs = {json.dumps([applied_topic(sc) for sc in COMPANIONS])};
+export const inputs = {json.dumps(APPLIED)};
 export const output = "{DV_TOPIC}";
 
 type Output = {{ {_FIELDS} }};
@@ -71,31 +74,44 @@ def _dict(model) -> dict:
     return json.loads(model.to_json())
 
 
+def _element(topic: str, names: list, name: str, modifier: str = '') -> str:
+    """The message path of the value ``name`` of a science record (sensor_msgs/JointState,
+    leo_science.records): ``/science/angles.position[2]``, and ``.@degrees`` (Foxglove's
+    message-path function, rad -> deg) for an angle."""
+    return f'{absolute(topic)}.position[{names.index(name)}]{modifier}'
+
+
 def panels() -> dict[str, dict]:
-    """Panel id -> config (ids as the app writes them: ``Type!name``)."""
-    angle = [(f'{angles_topic(sc)}.vector.{{}}', sc, COLORS[sc]) for sc in COMPANIONS]
+    """Panel id -> config (ids as the app writes them: ``Type!name``). The science
+    records' indices are those of the default formation (``COMPANIONS``) and surfaces."""
+    angles, flux = angle_names(COMPANIONS), flux_names(DEFAULT_SURFACES)
+
+    def angle(quantity, symbol):
+        return [(_element(ANGLES_TOPIC, angles, f'{sc}/{quantity}', '.@degrees'),
+                 f'{sc} {symbol}', COLORS[sc]) for sc in COMPANIONS]
+    markers = absolute(MARKERS_TOPIC)
     three_d = fl.ThreeDeeConfig(
         follow_tf=MARKERS_FRAME, follow_mode='follow-pose',
         camera_state=fl.ThreeDeeCameraState(distance=40_000.0, perspective=True, phi=60.0,
                                             theta_offset=45.0, fovy=45.0, near=10.0,
                                             far=3_000_000.0, target=(0.0, 0.0, 0.0)),
-        topics={MARKERS_TOPIC: fl.BaseRendererRosMarkerTopicSettings(visible=True)},
+        topics={markers: fl.BaseRendererRosMarkerTopicSettings(visible=True)},
         scene=fl.BaseRendererSceneSettings(background_color='#10151c'),
         layers={'grid': fl.BaseRendererGridLayerSettings(
             layer_id='foxglove.Grid', visible=True, frame_id=MARKERS_FRAME, size=20_000.0,
             divisions=20, line_width=1.0, color='#3a4a5c')})
     return {
         '3D!formation': {'title': f'formation in {MARKERS_FRAME} (m)', **_dict(three_d)},
-        'Plot!zenith': _plot('view zenith theta', [(p.format('x'), f'{sc} theta', c)
-                                                   for p, sc, c in angle], 'deg'),
+        'Plot!zenith': _plot('view zenith theta', angle('view_zenith', 'theta'), 'deg'),
         'Plot!azimuth': _plot('view azimuth phi (from the principal plane, Sun at 0)',
-                              [(p.format('y'), f'{sc} phi', c) for p, sc, c in angle], 'deg'),
+                              angle('view_azimuth', 'phi'), 'deg'),
         'Plot!dv': _plot('cumulative dv', [(f'{DV_TOPIC}.{sc}', sc, COLORS[sc])
                                            for sc in COMPANIONS], 'm/s'),
-        'Plot!flux': _plot('flux relative error, formation (x) and ideal array (z)',
-                           [(f'{flux_error_topic(s)}.vector.{axis}', f'{s} {who}', None)
+        'Plot!flux': _plot('flux relative error, formation and ideal array',
+                           [(_element(FLUX_TOPIC, flux, f'{s}/{name}'), f'{s} {who}', None)
                             for s in DEFAULT_SURFACES
-                            for axis, who in (('x', 'formation'), ('z', 'ideal'))],
+                            for name, who in (('formation_error', 'formation'),
+                                              ('ideal_error', 'ideal'))],
                            'relative error'),
     }
 

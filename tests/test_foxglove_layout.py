@@ -1,6 +1,7 @@
 """The Foxglove layout (foxglove/leo_formation.json) is make_layout.py's output, its split tree
 holds exactly its panels, and every plotted message path names a field of the type the topic
-is documented with (src/leo_science/TOPICS.md's table)."""
+is documented with (src/leo_science/TOPICS.md's table); an element of a science record
+(sensor_msgs/JointState ``position[i]``) is the value its series is labelled with."""
 
 import importlib.util
 import json
@@ -8,6 +9,7 @@ import re
 from pathlib import Path
 
 from leo_bringup.recorder import message_class
+from leo_science.records import angle_names, flux_names
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -37,6 +39,20 @@ def _documented_types() -> dict[str, str]:
     return out
 
 
+def _check_element(topic: str, index: int, label: str) -> None:
+    """The element ``index`` of a science record is what the series' label names (the
+    default formation leo1..3 and surfaces ocean, vegetation, snow)."""
+    sc_or_surface, what = label.split(' ')
+    if topic == '/science/angles':
+        names = angle_names(['leo1', 'leo2', 'leo3'])
+        wanted = f'{sc_or_surface}/' + {'theta': 'view_zenith', 'phi': 'view_azimuth'}[what]
+    else:
+        assert topic == '/science/flux', topic
+        names = flux_names(['ocean', 'vegetation', 'snow'])
+        wanted = f'{sc_or_surface}/{what}_error'
+    assert names[index] == wanted, (topic, index, label)
+
+
 def test_committed_layout_is_the_generated_one():
     make_layout = _make_layout()
     assert (ROOT / 'foxglove' / 'leo_formation.json').read_text() == make_layout.render(), (
@@ -60,7 +76,15 @@ def test_layout_tree_and_paths():
             assert len(types) == 1, (panel_id, topic)
             value = message_class(types[0])()
             for part in field.split('.'):
-                value = getattr(value, part)     # AttributeError: no such field
+                if part == '@degrees':           # Foxglove's rad -> deg function
+                    assert topic == '/science/angles', series['value']
+                    continue
+                name, index = re.fullmatch(r'(\w+)(?:\[(\d+)\])?', part).groups()
+                value = getattr(value, name)     # AttributeError: no such field
+                if index is not None:
+                    assert value.typecode == 'd', series['value']   # float64[]
+                    _check_element(topic, int(index), series['label'])
+                    value = 0.0
             assert isinstance(value, float), series['value']
             checked += 1
     assert checked >= 12                         # 3 zenith + 3 azimuth + 6 flux series

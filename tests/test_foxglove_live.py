@@ -108,7 +108,7 @@ def test_a_run_is_served_live(tmp_path):
     relative = channels['/formation/leo1/relative']
     assert (relative['encoding'], relative['schemaEncoding'], relative['schemaName']) == (
         'cdr', 'ros2msg', 'nav_msgs/msg/Odometry')
-    for topic in ('/clock', '/formation/ref/state', '/science/leo1/angles'):
+    for topic in ('/clock', '/formation/ref/state', '/science/angles'):
         assert topic in channels, (sorted(channels), err)
         assert channels[topic]['schema'] == message_definition(channels[topic]['schemaName'])
     decoded = [deserialize_message(payload, message_class(channels[topic]['schemaName']))

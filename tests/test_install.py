@@ -197,7 +197,7 @@ def test_a_node_comes_up_and_ends_on_sigint():
             topics: set[str] = set()
             while time.monotonic() < deadline and proc.poll() is None:
                 topics = {name for name, _types in probe.get_topic_names_and_types()}
-                if '/science/flux/ocean/error' in topics or '/science/leo1/angles' in topics:
+                if '/science/flux' in topics or '/science/angles' in topics:
                     break
                 time.sleep(0.2)
             probe.destroy_node()

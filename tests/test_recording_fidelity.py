@@ -41,7 +41,7 @@ def test_every_message_is_logged_at_its_sim_time(bags, name):
     # The run has every kind of topic whose rule differs: clock, stamped data, commanded
     # burns, declarations, statuses, science.
     assert {'/clock', '/formation/leo1/state', '/formation/leo1/maneuver',
-            '/guidance/chao/horizon', '/propagator/status', '/science/leo1/angles'} <= topics
+            '/guidance/chao/horizon', '/propagator/status', '/science/angles'} <= topics
     wrong = [(m[0], m[1], want) for m, want in zip(messages, expected_times(messages))
              if m[1] != want]
     assert wrong == []

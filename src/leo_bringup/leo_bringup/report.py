@@ -27,12 +27,14 @@ What is read (``docs/graph.md``, ``src/leo_science/TOPICS.md``):
   cross-track (Hughes & Mailhe Sec. 3, Fig. 2);
 - ``/formation/<sc>/state`` (nav_msgs/Odometry, ``eci``, m and m/s): Brouwer mean elements
   (:func:`leo_dynamics.mean_elements.osculating_to_mean_state`, JGM-2) of one state per bin;
-- ``/science/<sc>/angles`` (geometry_msgs/Vector3Stamped): x = view zenith theta, y = view
-  azimuth phi (from the principal plane, Sun at 0; TOPICS.md "Azimuth reference"), z = Sun
-  zenith [deg];
+- ``/science/angles`` (sensor_msgs/JointState, one record per step; leo_science.records):
+  ``<sc>/view_zenith`` theta, ``<sc>/view_azimuth`` phi (from the principal plane, Sun at 0;
+  TOPICS.md "Azimuth reference") and ``target/sun_zenith`` [rad], drawn in degrees;
 - ``/science/in_band`` (diagnostic_msgs/DiagnosticArray, published on change): level OK =
   the sample counts; the last state holds until the next message;
-- ``/science/flux/<surface>/value`` and ``.../error`` (Vector3Stamped): the flux table;
+- ``/science/flux`` (JointState, on the scored steps): per surface ``<surface>/reference_w_m2``,
+  ``formation_w_m2``, ``ideal_w_m2`` and the relative errors ``formation_error``,
+  ``placement_error``, ``ideal_error``: the flux table;
 - ``/formation/<sc>/maneuver_applied`` (Vector3Stamped, ``eci``, m/s): the burns as applied;
 - ``/guidance/<controller>/horizon``: the controller's name when nothing else gives it;
 - the bag's MCAP Metadata records and ``summary.json`` beside the bag: the scenario's and
@@ -89,18 +91,23 @@ COLOURS = {'ref': 'k', 'leo1': 'tab:blue', 'leo2': 'tab:orange', 'leo3': 'tab:gr
 
 _RELATIVE = re.compile(r'^/formation/([^/]+)/relative$')
 _STATE = re.compile(r'^/formation/([^/]+)/state$')
-_ANGLES = re.compile(r'^/science/([^/]+)/angles$')
+#: The science node's records (sensor_msgs/JointState; leo_science.nodes, records).
+ANGLES_TOPIC = '/science/angles'
+FLUX_TOPIC = '/science/flux'
 _APPLIED = re.compile(r'^/formation/([^/]+)/maneuver_applied$')
 _HORIZON = re.compile(r'^/guidance/([^/]+)/horizon$')
-_FLUX = re.compile(r'^/science/flux/([^/]+)/(value|error)$')
 IN_BAND_TOPIC = '/science/in_band'
 _ODOMETRY = 'nav_msgs/msg/Odometry'
 _VECTOR3 = 'geometry_msgs/msg/Vector3Stamped'
+_JOINT_STATE = 'sensor_msgs/msg/JointState'
 _DIAGNOSTICS = 'diagnostic_msgs/msg/DiagnosticArray'
-#: The three error kinds of a flux error message (x, y, z), as summary.json names them.
+#: The three relative errors of a surface, as summary.json names them, and their names in
+#: a /science/flux record (``<surface>/<name>``, leo_science.records.FLUX_QUANTITIES).
 FLUX_ERRORS = ('formation', 'formation_exact_azimuth', 'ideal_array')
-#: The three fluxes of a flux value message (x, y, z) [W/m^2].
+FLUX_ERROR_NAMES = ('formation_error', 'placement_error', 'ideal_error')
+#: The three fluxes of a surface [W/m^2], and their names in a /science/flux record.
 FLUX_VALUES = ('reference', 'formation', 'ideal_array')
+FLUX_VALUE_NAMES = ('reference_w_m2', 'formation_w_m2', 'ideal_w_m2')
 
 
 def _utc(ns) -> str:
@@ -355,6 +362,49 @@ def decode_odometry(buf: np.ndarray, offsets: np.ndarray):
     records at ``offsets`` of a chunk's records ``buf`` (little-endian CDR)."""
     t, position = _odometry_layout(buf, offsets)
     return t, _odometry_values(buf, position)
+
+
+def decode_joint_state(buf: np.ndarray, offsets: np.ndarray):
+    """(stamps [ns] (m,), names, values (m, n)) of the sensor_msgs/JointState records at
+    ``offsets`` of a chunk's records ``buf`` (little-endian CDR), whose frame id and names
+    are those of the first record; None when any record's differ (read them one by one)."""
+    from .summary import joint_state_layout
+    first = int(offsets[0])
+    (length,) = struct.unpack_from('<Q', buf, first + 1)
+    data = bytes(buf[first + _MESSAGE_HEAD:first + 9 + length])
+    try:
+        names, at = joint_state_layout(data)
+    except (ValueError, struct.error, UnicodeDecodeError):
+        return None
+    if np.any(_read(buf, offsets + 1, '<u8')[:, 0] != length):
+        return None
+    origin = offsets + _MESSAGE_HEAD
+    # The bytes between the stamp and the values (frame id, names, padding): 8-byte words,
+    # as the values start 8-aligned in the CDR body, 4 bytes into the data.
+    words = (at - 12) // 8
+    if words:
+        fixed = np.frombuffer(data[12:12 + 8 * words], dtype='<u8')
+        if not np.array_equal(_read(buf, origin + 12, '<u8', words),
+                              np.broadcast_to(fixed, (offsets.size, words))):
+            return None
+    t, _ = _stamps(buf, origin + 4)
+    return t, names, _read(buf, origin + at, '<f8', len(names))
+
+
+def _decode_joint_slowly(decoder, buf, offsets):
+    """Runs of (stamps, names, values) of JointState records through mcap_ros2, a run per
+    change of the names (a big-endian or unusual record)."""
+    runs = []
+    for off in offsets.tolist():
+        (length,) = struct.unpack_from('<Q', buf, off + 1)
+        msg = decoder(bytes(buf[off + _MESSAGE_HEAD:off + 9 + length]))
+        names = list(msg.name)
+        if not runs or runs[-1][1] != names:
+            runs.append(([], names, []))
+        runs[-1][0].append(_stamp_ns(msg))
+        runs[-1][2].append(list(msg.position))
+    return [(np.array(t, dtype=np.int64), names, np.array(v, dtype=float).reshape(len(t), -1))
+            for t, names, v in runs]
 
 
 def _lazy(buf, offsets, kind):
@@ -701,13 +751,12 @@ class _Collector:
             handler = ('odometry', self._relative, m.group(1))
         elif type_name == _ODOMETRY and (m := _STATE.match(topic)):
             handler = ('odometry-lazy', self._state, m.group(1))
-        elif type_name == _VECTOR3 and (m := _ANGLES.match(topic)):
-            handler = ('vector3', self._angles, m.group(1))
+        elif type_name == _JOINT_STATE and topic.endswith(ANGLES_TOPIC):
+            handler = ('joint', self._angles_record, None)
         elif type_name == _VECTOR3 and (m := _APPLIED.match(topic)):
             handler = ('vector3', self._burns, m.group(1))
-        elif type_name == _VECTOR3 and (m := _FLUX.match(topic)):
-            handler = (('vector3-lazy', self._flux_value, m.group(1)) if m.group(2) == 'value'
-                       else ('vector3', self._flux_error, m.group(1)))
+        elif type_name == _JOINT_STATE and topic.endswith(FLUX_TOPIC):
+            handler = ('joint', self._flux_record, None)
         elif type_name == _DIAGNOSTICS and topic == IN_BAND_TOPIC:
             handler = ('diagnostics', self._in_band, None)
         if handler is not None:
@@ -744,6 +793,14 @@ class _Collector:
                         msg = decoder(data)
                         handle(key, _stamp_ns(msg), [(st.hardware_id, st.level)
                                                      for st in msg.status])
+                continue
+            if kind == 'joint':
+                decoded = decode_joint_state(buf, offsets) \
+                    if _little_endian_cdr(buf, offsets) else None
+                for t, names, values in ([decoded] if decoded is not None else
+                                         _decode_joint_slowly(self._decoder(schema), buf,
+                                                              offsets)):
+                    handle(t, names, values)
                 continue
             kind, lazy = kind.split('-')[0], kind.endswith('-lazy')
             if not _little_endian_cdr(buf, offsets):
@@ -809,6 +866,35 @@ class _Collector:
         bounds = self.relative_range[sc]
         bounds[0] = min(bounds[0], float(distance.min()))
         bounds[1] = max(bounds[1], float(distance.max()))
+
+    def _angles_record(self, t, names, values):
+        """A batch of /science/angles records [rad]: per companion (theta, phi, Sun
+        zenith) in degrees, the report's unit."""
+        column = {name: k for k, name in enumerate(names)}
+        sun = column.get('target/sun_zenith')
+        for name, k in column.items():
+            sc, _, quantity = name.rpartition('/')
+            azimuth = column.get(f'{sc}/view_azimuth')
+            if quantity != 'view_zenith' or azimuth is None:
+                continue
+            sun_zenith = values[:, sun] if sun is not None else np.full(t.size, np.nan)
+            self._angles(sc, t, np.degrees(np.column_stack([values[:, k], values[:, azimuth],
+                                                            sun_zenith])))
+
+    def _flux_record(self, t, names, values):
+        """A batch of /science/flux records: per surface its three fluxes [W/m^2] and
+        relative errors, in the order of FLUX_VALUES and FLUX_ERRORS."""
+        column = {name: k for k, name in enumerate(names)}
+        surfaces = [name[:-len('/reference_w_m2')] for name in names
+                    if name.endswith('/reference_w_m2')]
+        for surface in surfaces:
+            try:
+                fluxes = [column[f'{surface}/{n}'] for n in FLUX_VALUE_NAMES]
+                errors = [column[f'{surface}/{n}'] for n in FLUX_ERROR_NAMES]
+            except KeyError:
+                continue                           # not a record of this layout
+            self._flux_value(surface, t, lambda rows, c=fluxes: values[np.ix_(rows, c)])
+            self._flux_error(surface, t, values[:, errors])
 
     def _angles(self, sc, t, values):
         self._origin(t)
@@ -1203,7 +1289,7 @@ def report_numbers(data: ReportData) -> dict:
 # --- the figures ---------------------------------------------------------------------------
 
 def _topics(pattern: str, names) -> str:
-    """``/science/*/angles`` with the spacecraft's names: ``/science/{leo1,leo2}/angles``."""
+    """``/formation/*/state`` with the spacecraft's names: ``/formation/{leo1,leo2}/state``."""
     names = sorted(names)
     inner = names[0] if len(names) == 1 else '{' + ','.join(names) + '}'
     return pattern.replace('*', inner) if names else pattern
@@ -1342,7 +1428,7 @@ def _figure_zenith(data: ReportData, plt) -> object:
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(11, 8.5))
     if not data.theta:
         for ax in (top, bottom):
-            _no_data(ax, 'no /science/*/angles in this bag (run without science)')
+            _no_data(ax, 'no /science/angles in this bag (run without science)')
     for sc in sorted(data.theta):
         colour = _colour(sc)
         t, v = data.angles_head[sc]
@@ -1374,7 +1460,8 @@ def _figure_zenith(data: ReportData, plt) -> object:
     for ax in (top, bottom):
         if data.theta:
             ax.legend(fontsize=8, loc='upper left', bbox_to_anchor=(1.01, 1.0))
-    fig.suptitle(f'Fig. 11: view zenith angle ({_topics("/science/*/angles", data.theta)} x)',
+    fig.suptitle(f'Fig. 11: view zenith angle (/science/angles '
+                 f'{_topics("*/view_zenith", data.theta)}, rad, drawn in deg)',
                  fontsize=11)
     fig.tight_layout()
     return fig
@@ -1387,7 +1474,7 @@ def _figure_azimuth(data: ReportData, plt) -> object:
                              gridspec_kw={'width_ratios': [1.3, 1]})
     if not names:
         for ax in axes[0]:
-            _no_data(ax, 'no /science/*/angles in this bag (run without science)')
+            _no_data(ax, 'no /science/angles in this bag (run without science)')
     for row, sc in enumerate(names):
         colour = _colour(sc)
         left, right = axes[row]
@@ -1419,7 +1506,8 @@ def _figure_azimuth(data: ReportData, plt) -> object:
     axes[0][1].set_title('over the run, one in-band pass per time bin: line its circular '
                          'mean, bar its extent', fontsize=9)
     axes[-1][0].set_xlabel(_orbit_label(data) if data.period_s else 'hours since the start')
-    fig.suptitle(f'Fig. 12: view azimuth angle ({_topics("/science/*/angles", names)} y; '
+    fig.suptitle(f'Fig. 12: view azimuth angle (/science/angles '
+                 f'{_topics("*/view_azimuth", names)}, rad, drawn in deg; '
                  f'from the principal '
                  'plane, Sun at 0 deg)', fontsize=11)
     fig.tight_layout()
@@ -1576,17 +1664,18 @@ def page_tables(numbers: dict) -> list:
                               *(_fmt(val.get(k), '.10g') for k in FLUX_VALUES),
                               *(_fmt(err.get(k), '.10g') for k in FLUX_ERRORS)))
         tables.append((f'flux relative error statistics over the scored steps '
-                       f'(/science/flux/<surface>/error; requirement {FLUX_REQUIREMENT})',
+                       f'(/science/flux <surface>/formation_error, placement_error, '
+                       f'ideal_error; requirement {FLUX_REQUIREMENT})',
                        ('surface', 'estimate', 'samples', 'mean error', 'mean |error|',
                         'rms error', 'max |error|', 'fraction within requirement'),
                        stats_rows))
-        tables.append(('flux at the last scored step (/science/flux/<surface>/value and '
-                       '/error)', ('surface', 'UTC', 'reference [W/m^2]',
-                                   'formation [W/m^2]', 'ideal array [W/m^2]',
-                                   'formation error', 'formation exact-azimuth error',
-                                   'ideal array error'), last_rows))
+        tables.append(('flux at the last scored step (/science/flux)',
+                       ('surface', 'UTC', 'reference [W/m^2]', 'formation [W/m^2]',
+                        'ideal array [W/m^2]', 'formation error',
+                        'formation exact-azimuth (placement) error', 'ideal array error'),
+                       last_rows))
     else:
-        tables.append(('flux', ('',), [('no /science/flux topics in this bag',)]))
+        tables.append(('flux', ('',), [('no /science/flux records in this bag',)]))
     return tables
 
 

@@ -218,6 +218,57 @@ def vector3_stamped(data: bytes) -> tuple[int, tuple]:
     return ns, struct.unpack_from(order + '3d', data, _aligned(offset, 8))
 
 
+def joint_state_layout(data: bytes) -> tuple[list, int]:
+    """(``name``, byte offset of the ``position`` values) of a serialized
+    sensor_msgs/JointState, the science node's named-value record (leo_science.records):
+    header, ``name`` (sequence of strings), ``position`` (sequence of float64, one per name).
+
+    Raises
+    ------
+    ValueError
+        ``position`` does not hold one value per name.
+    """
+    order, _ns, offset = _cdr_stamp(data)
+    unpack = struct.Struct(order + 'I').unpack_from
+    pos = _aligned(offset, 4)
+    (count,) = unpack(data, pos)
+    pos += 4
+    names = []
+    for _ in range(count):
+        pos = _aligned(pos, 4)
+        (size,) = unpack(data, pos)
+        names.append(data[pos + 4:pos + 3 + size].decode())
+        pos += 4 + size
+    pos = _aligned(pos, 4)
+    (values,) = unpack(data, pos)
+    if values != count:
+        raise ValueError(f'JointState with {count} names and {values} positions')
+    return names, _aligned(pos + 4, 8)
+
+
+class JointStateReader:
+    """(stamp [ns], position values) of the JointState records of one topic, read in place:
+    the names and the offset of the values are parsed again only when the bytes before the
+    values (byte order, frame id, names) differ from the last record's."""
+
+    def __init__(self):
+        self.names: list = []
+        self._key = None
+        self._offset = 0
+        self._values = None
+
+    def read(self, data: bytes) -> tuple[int, tuple]:
+        offset = self._offset
+        if self._key is None or data[1] != self._key[0] or data[12:offset] != self._key[1]:
+            self.names, offset = joint_state_layout(data)
+            order = '<' if data[1] == 1 else '>'
+            self._key, self._offset = (data[1], bytes(data[12:offset])), offset
+            self._values = struct.Struct(f'{order}{len(self.names)}d')
+        order = '<' if data[1] == 1 else '>'
+        sec, nanosec = struct.unpack_from(order + 'iI', data, 4)
+        return sec * 1_000_000_000 + nanosec, self._values.unpack_from(data, offset)
+
+
 def read_run_series(bag_path, scenario, step_s: float = GEOMETRY_STEP_S,
                     max_samples: int = GEOMETRY_MAX_SAMPLES) -> RunSeries:
     """Stream a run's bag once: states every ``step_s`` (at most ``max_samples``, always the
@@ -238,15 +289,16 @@ def read_run_series(bag_path, scenario, step_s: float = GEOMETRY_STEP_S,
     # A namespaced run's topics are under its namespace (leo sim --namespace).
     ns = bag_namespace(bag_path, [t.name for t in info.topics])
     state_topics = {in_namespace(f'/formation/{sc}/state', ns): sc for sc in names}
-    angle_topics = {in_namespace(f'/science/{sc}/angles', ns): sc for sc in scenario.maneuverable}
+    angles_topic = in_namespace('/science/angles', ns)    # leo_science.nodes.ANGLES_TOPIC
     in_band_topic = in_namespace('/science/in_band', ns)
     kept = {sc: (array('q'), array('d')) for sc in names}
     last = {}
-    angles = {sc: (array('q'), array('d')) for sc in angle_topics.values()}
+    angles = {sc: (array('q'), array('d')) for sc in scenario.maneuverable}
+    angle_reader, zenith_names, zenith_columns = JointStateReader(), None, {}
     flags: list = []
     decode_flags = None
     for schema, topic, data in _raw_messages(
-            info, list(state_topics) + list(angle_topics) + [in_band_topic]):
+            info, list(state_topics) + [angles_topic, in_band_topic]):
         if topic in state_topics:
             ns, row = odometry_state(data)
             sc = state_topics[topic]
@@ -255,11 +307,16 @@ def read_run_series(bag_path, scenario, step_s: float = GEOMETRY_STEP_S,
                 kept[sc][1].extend(row)
             else:
                 last[sc] = (ns, row)
-        elif topic in angle_topics:
-            ns, vector = vector3_stamped(data)
-            stamps, theta = angles[angle_topics[topic]]
-            stamps.append(ns)
-            theta.append(vector[0])
+        elif topic == angles_topic:
+            stamp, values = angle_reader.read(data)
+            if angle_reader.names is not zenith_names:
+                zenith_names = angle_reader.names      # '<sc>/view_zenith' [rad]
+                zenith_columns = {sc: zenith_names.index(f'{sc}/view_zenith')
+                                  for sc in angles if f'{sc}/view_zenith' in zenith_names}
+            for sc, column in zenith_columns.items():
+                stamps, theta = angles[sc]
+                stamps.append(stamp)
+                theta.append(math.degrees(values[column]))
         else:
             if decode_flags is None:
                 from mcap_ros2.decoder import DecoderFactory

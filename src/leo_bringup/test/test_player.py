@@ -386,7 +386,7 @@ def test_keys_on_a_terminal():
 
 
 def test_selection_remap_and_progress_line():
-    names = ['/clock', '/formation/leo1/state', '/formation/leo2/state', '/science/leo1/angles']
+    names = ['/clock', '/formation/leo1/state', '/formation/leo2/state', '/science/angles']
     assert select_topics(names) == names
     assert select_topics(names, regex='/formation/.*') == names[1:3]
     assert select_topics(names, topics=['/clock'], regex='/science/.*') == ['/clock', names[3]]

@@ -65,8 +65,8 @@ def test_science_replay_reproduces_the_recorded_science_bit_for_bit(original, sc
     before = _rows(original.bag_path, '/science/')
     after = _rows(science_replay.bag_path, '/science/')
     # Every science topic of the run, with messages on each.
-    assert {t for t, _, _ in before} >= {'/science/leo1/angles', '/science/target',
-                                         '/science/in_band', '/science/flux/ocean/value'}
+    assert {t for t, _, _ in before} >= {'/science/angles', '/science/target',
+                                         '/science/in_band', '/science/flux'}
     assert len(before) > 500
     assert after == before
     # The states and /clock are republished as recorded (same bytes, same log times); the
@@ -102,16 +102,19 @@ def test_replay_with_another_quadrature_changes_only_the_ideal_array(original, t
                    '--no-progress'])
     assert status == 0, capsys.readouterr().err
     # The view geometry does not depend on the quadrature: identical.
-    assert _rows(out / 'run.mcap', '/science/leo2/angles') == \
-        _rows(original.bag_path, '/science/leo2/angles')
-    # The flux values: the formation's estimate (x, y) as before, the ideal array's (z) not.
-    a = [(msg.vector.x, msg.vector.y, msg.vector.z) for _t, _ns, msg in
-         read_ros_messages(original.bag_path, ['/science/flux/ocean/value'])]
-    b = [(msg.vector.x, msg.vector.y, msg.vector.z) for _t, _ns, msg in
-         read_ros_messages(out / 'run.mcap', ['/science/flux/ocean/value'])]
+    assert _rows(out / 'run.mcap', '/science/angles') == \
+        _rows(original.bag_path, '/science/angles')
+    # The flux records: the reference and the formation's estimates as before, the ideal
+    # array's not.
+    a, b = ([dict(zip(msg.name, msg.position)) for _t, _ns, msg in
+             read_ros_messages(bag, ['/science/flux'])]
+            for bag in (original.bag_path, out / 'run.mcap'))
     assert len(a) == len(b) > 0
-    assert [r[:2] for r in a] == [r[:2] for r in b]
-    assert any(x[2] != y[2] for x, y in zip(a, b))
+    same = ('ocean/reference_w_m2', 'ocean/formation_w_m2', 'ocean/formation_error',
+            'ocean/placement_error')
+    assert [[r[k] for k in same] for r in a] == [[r[k] for k in same] for r in b]
+    assert any(x['ocean/ideal_w_m2'] != y['ocean/ideal_w_m2'] for x, y in zip(a, b))
+    assert any(x['ocean/ideal_error'] != y['ocean/ideal_error'] for x, y in zip(a, b))
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['replay']['settings'] == {'science.quadrature': 'chebyshev'}
     # Replayed in turn, the replay keeps its settings (from its bag's metadata record).

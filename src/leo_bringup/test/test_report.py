@@ -75,19 +75,23 @@ def _full_read(bag):
     flags = {sc: [] for sc in COMPANIONS}
     last = {}
     for topic, _log, msg in read_ros_messages(bag):
-        if topic.startswith('/science/') and topic.endswith('/angles'):
+        if topic == '/science/angles':
+            # One JointState per step, radians: the report draws degrees.
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-            angles[topic.split('/')[2]].append((stamp, msg.vector.x, msg.vector.y))
+            named = dict(zip(msg.name, msg.position))
+            for sc in COMPANIONS:
+                angles[sc].append((stamp, math.degrees(named[f'{sc}/view_zenith']),
+                                   math.degrees(named[f'{sc}/view_azimuth'])))
         elif topic == '/science/in_band':
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             for status in msg.status:
                 level = status.level
                 level = level[0] if isinstance(level, bytes) else level
                 flags[status.hardware_id].append((stamp, level == 0))
-        elif topic.startswith('/science/flux/'):
+        elif topic == '/science/flux':
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             if topic not in last or stamp >= last[topic][0]:
-                last[topic] = (stamp, (msg.vector.x, msg.vector.y, msg.vector.z))
+                last[topic] = (stamp, dict(zip(msg.name, msg.position)))
     out = {}
     for sc in COMPANIONS:
         a = np.array(sorted(angles[sc]))
@@ -134,7 +138,7 @@ def test_figure_texts_name_the_topics_not_a_placeholder(sun_run):
         texts = [t.get_text() for t in fig.findobj(lambda a: hasattr(a, 'get_text'))]
         assert texts and not any('<sc>' in t for t in texts), name
     fig = rep.figure('view_zenith', data)
-    assert '/science/{leo1,leo2,leo3}/angles' in fig._suptitle.get_text()
+    assert '/science/angles {leo1,leo2,leo3}/view_zenith' in fig._suptitle.get_text()
 
 
 # --- decimation keeps what a plot must show ------------------------------------------------
@@ -295,7 +299,7 @@ def test_numbers_equal_the_runs_summary_and_bag_info(sun_run, capsys):
     for sc in COMPANIONS:
         block, science = report['spacecraft'][sc], summary['science'][sc]
         assert block['relative_samples'] == counts[f'/formation/{sc}/relative']
-        assert block['angle_samples'] == counts[f'/science/{sc}/angles']
+        assert block['angle_samples'] == counts['/science/angles']    # one record a step
         assert block['samples_in_band'] == science['samples_in_band'] > 0
         assert block['theta_in_band_deg'] == science['theta_in_band_deg']
         assert block['phi_in_band_deg'] == pytest.approx(science['phi_in_band_deg'],
@@ -322,12 +326,15 @@ def test_page_names_scenario_and_controller_and_holds_the_flux_table(sun_run, su
     # The flux table: the bag's last flux messages, to the page's 10 digits and exactly
     # in report.json.
     _, last = sun_full
-    surfaces = sorted({topic.split('/')[3] for topic in last})
+    _, record = last['/science/flux']
+    surfaces = sorted({name.split('/')[0] for name in record})
     assert surfaces and sorted(report['flux']) == surfaces
     for surface in surfaces:
         block = report['flux'][surface]
-        _, value = last[f'/science/flux/{surface}/value']
-        _, error = last[f'/science/flux/{surface}/error']
+        value = tuple(record[f'{surface}/{n}'] for n in ('reference_w_m2', 'formation_w_m2',
+                                                         'ideal_w_m2'))
+        error = tuple(record[f'{surface}/{n}'] for n in ('formation_error', 'placement_error',
+                                                         'ideal_error'))
         assert [block['last_value_w_m2'][k] for k in rep.FLUX_VALUES] == list(value)
         assert [block['last_error'][k] for k in rep.FLUX_ERRORS] == list(error)
         for x in value + error:
@@ -435,6 +442,36 @@ def test_in_place_decoders_equal_rclpy_for_any_frame_name_length():
     stamp, levels = rep.decode_diagnostic_levels(serialize_message(array))
     assert stamp == 946684801 * 10**9 + 5
     assert levels == [(sc, i) for i, sc in enumerate(COMPANIONS)]
+
+
+@pytest.mark.parametrize('frame, names', [('brdf', ['leo1/view_zenith', 'leo1/view_azimuth',
+                                                    'target/sun_zenith']),
+                                          ('', ['ocean/reference_w_m2', 'ocean/ideal_error']),
+                                          ('abcdefg', ['x' * k for k in range(1, 10)])])
+def test_joint_state_decoder_equals_rclpy(frame, names):
+    # The science node's records (written by leo_science's serializer) decoded in place,
+    # against rclpy's deserializer; a batch whose names differ is refused (read one by one).
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from leo_science.nodes._cdr import JointStateWriter
+    writer = JointStateWriter(frame, names)
+    data = [writer.serialize(946684800 * 10**9 + 60 * k * 10**9 + k,
+                             [k / 7.0 + i * math.pi for i in range(len(names))])
+            for k in range(9)]
+    records = [_record(d) for d in data]
+    offsets = np.cumsum([0] + [len(r) for r in records[:-1]]).astype(np.int64)
+    buf = np.frombuffer(b''.join(records), dtype=np.uint8)
+    t, got_names, values = rep.decode_joint_state(buf, offsets)
+    assert got_names == names
+    for d, stamp, row in zip(data, t, values):
+        msg = deserialize_message(d, JointState)
+        assert stamp == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        assert row.tolist() == list(msg.position)
+    renamed = names[:-1] + [names[-1][:-1] + '_']          # same length: the same layout
+    other = _record(JointStateWriter(frame, renamed).serialize(0, [0.0] * len(names)))
+    buf = np.frombuffer(b''.join(records + [other]), dtype=np.uint8)
+    offsets = np.append(offsets, offsets[-1] + len(records[-1]))
+    assert rep.decode_joint_state(buf, offsets) is None
 
 
 def _synthetic_bag(path, n=200, metadata=None):
