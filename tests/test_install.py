@@ -41,8 +41,8 @@ def _params(package: str, node: str) -> dict:
 
 
 def _defaults(module) -> dict:
-    """A node module's declared parameter defaults (its ``_PARAMETERS`` table)."""
-    return {name: default for name, (default, _doc) in module._PARAMETERS.items()}
+    """A node module's declared parameter defaults (its ``PARAMETERS`` table)."""
+    return module.PARAMETERS.defaults()
 
 
 def _clean_command(argv: list[str]) -> list[str]:
@@ -89,14 +89,19 @@ def test_setup_py_entry_points_are_the_nodes_leo_node_starts():
 def test_parameter_files_are_installed_and_agree_with_the_runner():
     """share/<pkg>/config/<node>.yaml is installed, and holds exactly what ``leo sim`` gives
     the node for the default scenario (so the file cannot go stale), plus the propagator's
-    stand-alone start-up settings."""
+    stand-alone start-up settings, and every other declared parameter at its default."""
+    from leo_dynamics.nodes import propagator
+    from leo_guidance.nodes import guidance
+    from leo_science.nodes import science
     scenario = load_scenario(DEFAULT_SCENARIO)
     expected = {
-        'propagator': {**propagator_parameters(scenario, controller_timeout_s=30.0,
+        'propagator': {**_defaults(propagator),
+                       **propagator_parameters(scenario, controller_timeout_s=30.0,
                                                max_dv_m_s=None),
                        'autostart': True, 'expected_subscribers': 2, 'expected_recorders': 0},
-        'guidance': guidance_parameters(scenario),
-        'science': {'use_sim_time': True, **science_parameters(scenario)},
+        'guidance': {**_defaults(guidance), **guidance_parameters(scenario)},
+        'science': {**_defaults(science), 'use_sim_time': True,
+                    **science_parameters(scenario)},
         'markers': {'use_sim_time': True, **_defaults(markers_node)},
         'foxglove_bridge': _defaults(foxglove_bridge),
     }

@@ -6,7 +6,12 @@
 # `/**` applies them whatever the node's name or namespace.
 /**:
   ros__parameters:
+    # WebSocket port (0: a free one); allowed range [0, 65535]; read-only
     port: 8765
+    # interface to listen on (0.0.0.0: every interface); read-only
     host: 127.0.0.1
-    topics: ['']            # empty: every topic the graph shows
+    # topics to serve ('': every topic the graph shows); read-only
+    topics: ['']
+    # how often the graph is looked at for new topics [s, wall clock]; allowed range (0, inf);
+    # writable while the node runs
     discover_period_s: 0.5

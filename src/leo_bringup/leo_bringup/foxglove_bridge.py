@@ -30,10 +30,10 @@ from collections.abc import Mapping
 import foxglove
 from foxglove import Channel, Schema
 from foxglove.websocket import Capability
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from leo_dynamics.nodes.parameters import Param, ParameterTable, declare
 from leo_dynamics.validation import InputError
 
 from .bag import message_definition
@@ -128,12 +128,16 @@ class FoxgloveBridge:
         self._server.stop()
 
 
-_PARAMETERS = {
-    'port': (DEFAULT_PORT, 'WebSocket port (0: a free one)'),
-    'host': ('127.0.0.1', 'interface to listen on (0.0.0.0: every interface)'),
-    'topics': ([''], 'topics to serve (empty: every topic the graph shows)'),
-    'discover_period_s': (0.5, 'how often the graph is looked at for new topics [s, wall]'),
-}
+#: The node's parameters, its one definition (descriptors, start checks, yaml file:
+#: config/foxglove_bridge.yaml). Writable while it runs: discover_period_s; the server's
+#: port, host and topics are read-only (fixed when it starts listening).
+PARAMETERS = ParameterTable(
+    Param('port', DEFAULT_PORT, 'WebSocket port (0: a free one)', '', '[0, 65535]'),
+    Param('host', '127.0.0.1', 'interface to listen on (0.0.0.0: every interface)'),
+    Param('topics', [''], "topics to serve ('': every topic the graph shows)"),
+    Param('discover_period_s', 0.5, 'how often the graph is looked at for new topics',
+          's, wall clock', '(0, inf)', read_only=False),
+)
 
 
 class FoxgloveBridgeNode(Node):
@@ -146,16 +150,9 @@ class FoxgloveBridgeNode(Node):
     def __init__(self, topics: Mapping[str, str] | None = None, *,
                  node_name: str = 'foxglove_bridge', **node_kwargs):
         super().__init__(node_name, **node_kwargs)
-        for name, (default, description) in _PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        p = {name: self.get_parameter(name).value for name in _PARAMETERS}
-        port = int(p['port'])
-        if not 0 <= port <= 65535:
-            raise ValueError(f'port: got {port}; allowed range [0, 65535]')
-        period = float(p['discover_period_s'])
-        if not period > 0.0:
-            raise ValueError(f'discover_period_s: got {period!r}; allowed range (0, inf) s')
-        self.bridge = FoxgloveBridge(port, str(p['host']))
+        p = declare(self, PARAMETERS, self._on_parameters)
+        self._discover_timer = None
+        self.bridge = FoxgloveBridge(p['port'], p['host'])
         self.get_logger().info(f'{LISTENING} {p["host"]}:{self.bridge.port}')
         self._wanted = {t for t in p['topics'] if t}
         self._served: dict[str, object] = {}
@@ -166,7 +163,14 @@ class FoxgloveBridgeNode(Node):
             self.add_topic(topic, type_name)
         if topics is None:
             self._discover()
-            self.create_timer(period, self._discover)
+            self._discover_timer = self.create_timer(p['discover_period_s'], self._discover)
+
+    def _on_parameters(self, changed: dict) -> None:
+        """``discover_period_s`` set while it runs: the discovery timer restarts with it."""
+        if self._discover_timer is not None:
+            self.destroy_timer(self._discover_timer)
+            self._discover_timer = self.create_timer(changed['discover_period_s'],
+                                                     self._discover)
 
     @property
     def port(self) -> int:

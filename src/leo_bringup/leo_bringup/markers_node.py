@@ -16,26 +16,35 @@ from __future__ import annotations
 import math
 
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
 from leo_dynamics.constants import EARTH_MODELS
 from leo_dynamics.nodes import GRAPH_QOS, relative_topic, spin_main, stamp_ns, state_topic
+from leo_dynamics.nodes.parameters import Param, ParameterTable, declare
 
 from leo_science.markers import Trails, formation_markers, orbit_period_s, target_rtn
 from leo_science.nodes.markers import MARKERS_TOPIC, to_marker_array
 
-_PARAMETERS = {
-    'spacecraft': (['ref', 'leo1', 'leo2', 'leo3'], 'spacecraft drawn, the reference included'),
-    'reference': ('ref', 'the reference, whose RTN frame everything is drawn in'),
-    'earth': ('jgm2', 'Earth model (jgm2, egm2008, wgs84): radius of the target, mu'),
-    'toa_altitude_km': (30.0, 'altitude of the target (top of the atmosphere) [km]'),
-    'trail_s': (0.0, 'trail length [s]; 0: one orbit of the reference'),
-    'sphere_m': (200.0, 'spacecraft sphere diameter [m]'),
-    'line_m': (20.0, 'trail and line-of-sight width [m]'),
-    'publish_every': (1, 'publish every n-th complete sample'),
-}
+#: The node's parameters, its one definition (descriptors, start checks, yaml file:
+#: config/markers.yaml). Writable while it runs (from the next sample): publish_every,
+#: trail_s, sphere_m, line_m, toa_altitude_km; what is drawn (spacecraft, reference, earth)
+#: is read-only.
+PARAMETERS = ParameterTable(
+    Param('spacecraft', ['ref', 'leo1', 'leo2', 'leo3'], 'spacecraft drawn, the reference '
+                                                         'included'),
+    Param('reference', 'ref', 'the reference, whose RTN frame everything is drawn in'),
+    Param('earth', 'jgm2', 'Earth model: radius of the target, mu',
+          choices=tuple(EARTH_MODELS)),
+    Param('toa_altitude_km', 30.0, 'altitude of the target (top of the atmosphere)', 'km',
+          '[0, 1000]', read_only=False),
+    Param('trail_s', 0.0, 'trail length; 0: one orbit of the reference', 's', '[0, inf)',
+          read_only=False),
+    Param('sphere_m', 200.0, 'spacecraft sphere diameter', 'm', '(0, inf)', read_only=False),
+    Param('line_m', 20.0, 'trail and line-of-sight width', 'm', '(0, inf)', read_only=False),
+    Param('publish_every', 1, 'publish every n-th complete sample', '', '[1, inf)',
+          read_only=False),
+)
 
 
 class MarkersNode(Node):
@@ -43,27 +52,17 @@ class MarkersNode(Node):
 
     def __init__(self, *, node_name: str = 'markers', **node_kwargs):
         super().__init__(node_name, **node_kwargs)
-        for name, (default, description) in _PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        p = {name: self.get_parameter(name).value for name in _PARAMETERS}
+        p = declare(self, PARAMETERS, self._on_parameters)
         self._reference = str(p['reference'])
         self._companions = [sc for sc in p['spacecraft'] if sc != self._reference]
         if not self._companions:
             raise ValueError(f'spacecraft: {list(p["spacecraft"])} has no companion of '
                              f'{self._reference!r} to draw')
-        earth = str(p['earth']).lower()
-        if earth not in EARTH_MODELS:
-            raise ValueError(f'earth: got {earth!r}; allowed: {", ".join(EARTH_MODELS)}')
-        self._earth = EARTH_MODELS[earth]
-        self._toa_m = float(p['toa_altitude_km']) * 1e3
-        self._trail_s = float(p['trail_s'])
-        if not (math.isfinite(self._trail_s) and self._trail_s >= 0.0):
-            raise ValueError(f'trail_s: got {self._trail_s!r}; allowed range [0, inf) s')
-        self._every = int(p['publish_every'])
-        if self._every < 1:
-            raise ValueError(f'publish_every: got {self._every}; allowed range [1, inf)')
-        self._sizes = {'sphere_m': float(p['sphere_m']), 'line_m': float(p['line_m'])}
-        self.trails = Trails(self._trail_s or math.inf)
+        self._earth = EARTH_MODELS[p['earth']]
+        self.trails = Trails(math.inf)
+        self._period_s = None           # the reference's orbit period, from its first state
+        self._sizes: dict[str, float] = {}
+        self._on_parameters(p)
         self._pending: dict[int, dict] = {}       # stamp [ns] -> {sc: position (3,)}
         self._ref_r = None
         self.samples = 0
@@ -75,13 +74,26 @@ class MarkersNode(Node):
             self.create_subscription(Odometry, relative_topic(sc),
                                      lambda msg, sc=sc: self._on_relative(sc, msg), GRAPH_QOS)
 
+    def _on_parameters(self, values: dict) -> None:
+        """The writable parameters, at the start and when set (``ros2 param set``): they
+        apply from the next sample."""
+        if 'toa_altitude_km' in values:
+            self._toa_m = values['toa_altitude_km'] * 1e3
+        if 'trail_s' in values:
+            self._trail_s = values['trail_s']
+            self.trails.trail_s = self._trail_s or self._period_s or math.inf
+        if 'publish_every' in values:
+            self._every = values['publish_every']
+        self._sizes.update({k: values[k] for k in ('sphere_m', 'line_m') if k in values})
+
     def _on_reference(self, msg: Odometry) -> None:
         q = msg.pose.pose.position
         self._ref_r = (q.x, q.y, q.z)
-        if not self._trail_s:   # one orbit of the reference, from its first state
+        if self._period_s is None:   # one orbit of the reference, from its first state
             v = msg.twist.twist.linear
-            period = orbit_period_s(self._ref_r, (v.x, v.y, v.z), self._earth.mu)
-            self.trails.trail_s = self._trail_s = period
+            self._period_s = orbit_period_s(self._ref_r, (v.x, v.y, v.z), self._earth.mu)
+            if not self._trail_s:
+                self.trails.trail_s = self._period_s
 
     def _on_relative(self, sc: str, msg: Odometry) -> None:
         t_ns = stamp_ns(msg.header.stamp)

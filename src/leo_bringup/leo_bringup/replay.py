@@ -191,10 +191,10 @@ def bag_scenario(bag_path: Path, fallback):
 
 def _coerce_science(params: dict) -> dict:
     """Integers where the science node declares a float parameter (``--set x=30``)."""
-    from leo_science.nodes.science import _PARAMETERS
+    from leo_science.nodes.science import PARAMETERS
     out = dict(params)
     for key, value in params.items():
-        default = _PARAMETERS.get(key, (None,))[0]
+        default = PARAMETERS[key].default if key in PARAMETERS else None
         if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
             out[key] = float(value)
     return out

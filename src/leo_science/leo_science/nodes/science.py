@@ -25,7 +25,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -36,15 +35,16 @@ from visualization_msgs.msg import MarkerArray
 from leo_dynamics.constants import TOP_OF_ATMOSPHERE_ALTITUDE
 from leo_dynamics.nodes import (GRAPH_QOS, PROGRESS_QOS, publish_held_back, spin_main,
                                 state_topic)
+from leo_dynamics.nodes.parameters import Param, ParameterTable, declare
 from leo_dynamics.nodes.protocol import Progress, progress_to_message, progress_topic
 from leo_dynamics.protocol import DONE_NS
 from leo_dynamics.reference import PAPER_EPOCH
-from leo_dynamics.validation import InputError
 
-from ..brdf import DEFAULT_SURFACES
+from ..brdf import DEFAULT_SURFACES, SURFACES
 from ..geometry import DEFAULT_LATITUDE_BAND_DEG
 from ..markers import Trails, formation_markers, orbit_period_s, positions_rtn, target_rtn
 from ..processor import ScienceConfig, ScienceProcessor
+from ..quadrature import RULES
 from ..records import (TARGET_NAMES, angle_names, angle_values, flux_names, flux_values,
                        target_values)
 from ._cdr import (JointStateWriter, StampedTripleWriter, diagnostic_array,
@@ -59,26 +59,37 @@ MARKERS_EVERY_STEPS = 30
 #: Points per trail at most (an orbit of 60 s steps has ~110: every other one is drawn).
 TRAIL_POINTS = 60
 
-_PARAMETERS = {
-    # name: (default, description)
-    'epoch': (PAPER_EPOCH, 'scenario epoch, UTC (ROS time at t = 0)'),
-    'spacecraft': (['ref', 'leo1', 'leo2', 'leo3'],
-                   'spacecraft names; the reference (its nadir is the target) and companions'),
-    'reference': ('ref', 'name of the virtual reference'),
-    'latitude_band_deg': (DEFAULT_LATITUDE_BAND_DEG,
-                          'scored |latitude| of the target, [0, 90] deg'),
-    'toa_altitude_km': (TOP_OF_ATMOSPHERE_ALTITUDE / 1e3,
-                        'top of the atmosphere, where the target sits [km]'),
-    'quadrature': ('gauss-legendre', "the ideal array's rule: gauss-legendre | chebyshev"),
-    'surfaces': (list(DEFAULT_SURFACES), 'surfaces scored (leo_science.brdf.SURFACES)'),
-    'batch_steps': (30, 'complete steps processed together at most'),
-    'flush_period_s': (0.02, 'wall-clock period of the flush of a partial batch [s]'),
-    'publish_every': (1, 'publish every n-th step (all steps enter the statistics)'),
-    'line_of_sight': (False, 'also publish /science/<sc>/line_of_sight every step'),
-    'in_band_every_step': (False, 'publish /science/in_band every step, not only on change'),
-    'markers_every': (MARKERS_EVERY_STEPS, 'publish /formation/markers every n-th step (0: '
-                                           'never); the trails hold every step'),
-}
+#: The node's parameters, its one definition (descriptors, start checks, yaml file:
+#: config/science.yaml). Writable while it runs, from the next batch: publish_every,
+#: line_of_sight, in_band_every_step, markers_every, batch_steps, flush_period_s (a topic that
+#: starts then, /science/<sc>/line_of_sight or /formation/markers, is recorded by a run's
+#: recorder only if it was on at the start). The science itself (epoch, spacecraft, band,
+#: altitude, quadrature, surfaces) is read-only: its statistics cover the whole run.
+PARAMETERS = ParameterTable(
+    Param('epoch', PAPER_EPOCH, 'scenario epoch, UTC (ROS time at t = 0)'),
+    Param('spacecraft', ['ref', 'leo1', 'leo2', 'leo3'],
+          'spacecraft names; the reference (its nadir is the target) and companions'),
+    Param('reference', 'ref', 'name of the virtual reference'),
+    Param('latitude_band_deg', DEFAULT_LATITUDE_BAND_DEG, 'scored |latitude| of the target',
+          'deg', '[0, 90]'),
+    Param('toa_altitude_km', TOP_OF_ATMOSPHERE_ALTITUDE / 1e3,
+          'top of the atmosphere, where the target sits', 'km', '[0, 1000]'),
+    Param('quadrature', 'gauss-legendre', "the ideal array's rule", choices=tuple(RULES)),
+    Param('surfaces', list(DEFAULT_SURFACES), 'surfaces scored', choices=tuple(SURFACES)),
+    Param('batch_steps', 30, 'complete steps processed together at most', '', '[1, inf)',
+          read_only=False),
+    Param('flush_period_s', 0.02, 'period of the flush of a partial batch', 's, wall clock',
+          '(0, inf)', read_only=False),
+    Param('publish_every', 1, 'publish every n-th step (all steps enter the statistics)', '',
+          '[1, inf)', read_only=False),
+    Param('line_of_sight', False, 'also publish /science/<sc>/line_of_sight every step',
+          read_only=False),
+    Param('in_band_every_step', False, 'publish /science/in_band every step, not only on '
+                                       'change', read_only=False),
+    Param('markers_every', MARKERS_EVERY_STEPS, 'publish /formation/markers every n-th step '
+                                                '(0: never); the trails hold every step', '',
+          '[0, inf)', read_only=False),
+)
 
 
 @dataclass(frozen=True)
@@ -93,17 +104,8 @@ class NodeSettings:
     markers_every: int = MARKERS_EVERY_STEPS
 
     def __post_init__(self):
-        if self.batch_steps < 1:
-            raise InputError('batch_steps', f'got {self.batch_steps}; allowed range [1, inf)')
-        if not self.flush_period_s > 0.0:
-            raise InputError('flush_period_s', f'got {self.flush_period_s}; allowed range '
-                                               f'(0, inf) s')
-        if self.publish_every < 1:
-            raise InputError('publish_every', f'got {self.publish_every}; allowed range '
-                                              f'[1, inf)')
-        if self.markers_every < 0:
-            raise InputError('markers_every', f'got {self.markers_every}; allowed range '
-                                              f'[0, inf) (0: no markers)')
+        for field in dataclasses.fields(self):     # the table's ranges (InputError)
+            PARAMETERS[field.name].check(getattr(self, field.name))
 
 
 #: Steps between two progress reports (each costs a message; the propagator may run
@@ -166,9 +168,7 @@ class ScienceNode(Node):
             node_kwargs.get('parameter_overrides'),
             node_kwargs.get('cli_args') or _context_args(node_kwargs.get('context')))
         super().__init__(node_name, **node_kwargs)
-        for name, (default, description) in _PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        p = {name: self.get_parameter(name).value for name in _PARAMETERS}
+        p = declare(self, PARAMETERS, self._on_parameters)
         self.settings = NodeSettings(int(p['batch_steps']), float(p['flush_period_s']),
                                      int(p['publish_every']), bool(p['line_of_sight']),
                                      bool(p['in_band_every_step']), int(p['markers_every']))
@@ -228,6 +228,23 @@ class ScienceNode(Node):
         self._flush_timer = self.create_timer(self.settings.flush_period_s, self._on_timer,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
 
+    def _on_parameters(self, changed: dict) -> None:
+        """A writable parameter was set (``ros2 param set``): from the next batch on."""
+        self.settings = dataclasses.replace(self.settings, **changed)
+        s, cfg = self.settings, self._processor.config
+        if s.line_of_sight and not self._los_pubs:
+            self._los_pubs = {sc: self.create_publisher(Vector3Stamped, line_of_sight_topic(sc),
+                                                        GRAPH_QOS) for sc in cfg.companions}
+            self._counts.update({pub: 0 for pub in self._los_pubs.values()})
+        if s.markers_every and self._markers_pub is None:
+            self._markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, GRAPH_QOS)
+            self._counts[self._markers_pub] = 0
+        if 'flush_period_s' in changed:
+            self.destroy_timer(self._flush_timer)
+            self._flush_timer = self.create_timer(s.flush_period_s, self._on_timer,
+                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info('set ' + ', '.join(f'{k} = {v!r}' for k, v in changed.items()))
+
     @property
     def processor(self) -> ScienceProcessor:
         """The processor, with every complete step received so far processed.
@@ -284,8 +301,11 @@ class ScienceNode(Node):
             self._step_count += 1
             if (self._step_count - 1) % self.settings.publish_every == 0:
                 self._publish_step(rows[k], stamp)
-        if self._markers_pub is not None:
+        if self.settings.markers_every and all(s in self._ref_velocity for s in stamps):
             self._publish_markers(first_step, stamps, t, states)
+        else:       # markers off (or switched on within this batch): no trail to draw yet
+            for stamp in stamps:
+                self._ref_velocity.pop(stamp, None)
         # States arrive in stamp order, so every later step is stamped after this batch.
         self._low_ns = max(self._low_ns, stamps[-1] + 1)
         if self.processed - self._reported >= PROGRESS_EVERY_STEPS:
@@ -368,7 +388,7 @@ class ScienceNode(Node):
         views, angles, target, scored, flux = row
         statuses = []
         for sc, los, in_band, reason in views:
-            if self._los_pubs:
+            if self.settings.line_of_sight:
                 self._publish(self._los_pubs[sc], self._los_writer.serialize(stamp, *los))
             statuses.append((_OK if in_band else _WARN, f'science/{sc}', reason, sc))
         self._publish(self._angles_pub, self._angles_writer.serialize(stamp, angles))
