@@ -145,10 +145,11 @@ class Param:
     def text(self) -> str:
         """The descriptor's description: what it is, unit, range, whether it can be set."""
         parts = [self.description + (f' [{self.unit}]' if self.unit else '')]
-        if self.allowed():
-            parts.append(('each item: ' if self.is_array else 'allowed ') + self.allowed())
-        parts.append('read-only: fixed for the run' if self.read_only
-                     else 'can be set while the node runs')
+        if self.choices:
+            parts.append(('each item ' if self.is_array else '') + self.allowed())
+        elif self._bounds is not None:
+            parts.append(('each item in ' if self.is_array else 'allowed ') + f'range {self.range}')
+        parts.append('read-only' if self.read_only else 'writable while the node runs')
         return '; '.join(parts)
 
     # --- checks ------------------------------------------------------------------------
