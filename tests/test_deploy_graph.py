@@ -135,14 +135,15 @@ def test_the_flown_sun_synchronous_optimum_is_a_local_minimum(sun_sync):
 
 
 def _angles(bag, spacecraft, after_ns):
+    # /science/angles: one sensor_msgs/JointState a step naming each angle [rad] -> deg.
     out = {sc: {} for sc in spacecraft}
-    for topic, _t_ns, msg in read_ros_messages(bag):
-        parts = topic.split('/')
-        if len(parts) == 4 and parts[1] == 'science' and parts[3] == 'angles' \
-                and parts[2] in out:
-            stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
-            if stamp > after_ns:
-                out[parts[2]][stamp] = (msg.vector.x, msg.vector.y)
+    for _topic, _t_ns, msg in read_ros_messages(bag, ['/science/angles']):
+        stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+        if stamp > after_ns:
+            named = dict(zip(msg.name, msg.position))
+            for sc in out:
+                out[sc][stamp] = (math.degrees(named[f'{sc}/view_zenith']),
+                                  math.degrees(named[f'{sc}/view_azimuth']))
     return out
 
 
