@@ -141,6 +141,31 @@ def test_figure_texts_name_the_topics_not_a_placeholder(sun_run):
     assert '/science/angles {leo1,leo2,leo3}/view_zenith' in fig._suptitle.get_text()
 
 
+@pytest.mark.slow
+def test_the_recorded_science_is_si_and_named(sun_run):
+    # What a real graph recorded (decoded by mcap_ros2, not by the report): the science
+    # records name their values and hold radians, zenith angles in [0, pi], azimuths in
+    # [0, 2 pi), latitude in [-pi/2, pi/2], longitude in (-pi, pi]; in degrees they would
+    # leave those ranges (the assertions on np.degrees show the test can fail).
+    from leo_science.records import TARGET_NAMES, angle_names
+    bag = sun_run[0].bag_path
+    rows = {'/science/angles': [], '/science/target': []}
+    for topic, _log, msg in read_ros_messages(bag, list(rows)):
+        assert list(msg.name) == (angle_names(COMPANIONS) if topic == '/science/angles'
+                                  else list(TARGET_NAMES)), topic
+        assert len(msg.velocity) == len(msg.effort) == 0
+        rows[topic].append(list(msg.position))
+    angles, target = (np.array(rows[t]) for t in rows)
+    assert len(angles) == len(target) == 361           # every 60 s step of 0.25 d
+    zenith, azimuth = angles[:, 0:-1:2], angles[:, 1:-1:2]
+    assert 0.0 <= zenith.min() and zenith.max() <= np.pi < np.degrees(zenith).max()
+    assert 0.0 <= azimuth.min() and azimuth.max() < 2 * np.pi < np.degrees(azimuth).max()
+    assert 0.0 <= angles[:, -1].min() and angles[:, -1].max() <= np.pi
+    assert np.abs(target[:, 0]).max() <= np.pi / 2 < np.degrees(np.abs(target[:, 0])).max()
+    assert -np.pi < target[:, 1].min() and target[:, 1].max() <= np.pi
+    np.testing.assert_array_equal(target[:, 2], angles[:, -1])   # one Sun zenith
+
+
 # --- decimation keeps what a plot must show ------------------------------------------------
 
 @pytest.mark.slow
