@@ -100,10 +100,10 @@ class Param:
     _bounds: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        item = self.default[0] if isinstance(self.default, list) else self.default
         if isinstance(self.default, list) and not self.default:
             raise ValueError(f'{self.name}: an array default needs an item (ROS types arrays by '
                              f'their items; write [\'\'] for none)')
+        item = self.default[0] if isinstance(self.default, list) else self.default
         if type(item) not in _SCALAR_TYPES:
             raise ValueError(f'{self.name}: default {self.default!r} is not a ROS parameter type')
         bounds = None
@@ -148,7 +148,7 @@ class Param:
         if self.choices:
             parts.append(('each item ' if self.is_array else '') + self.allowed())
         elif self._bounds is not None:
-            parts.append(('each item in ' if self.is_array else 'allowed ') + f'range {self.range}')
+            parts.append(('each item in' if self.is_array else 'allowed') + f' range {self.range}')
         parts.append('read-only' if self.read_only else 'writable while the node runs')
         return '; '.join(parts)
 
