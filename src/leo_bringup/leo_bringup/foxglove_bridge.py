@@ -13,6 +13,9 @@ tunnel, ``ssh -L 8765:localhost:8765 server``).
 - :class:`FoxgloveBridgeNode`: a raw rclpy subscription per topic (given, or every topic the
   graph shows, looked for every ``discover_period_s``), best effort: a reader that cannot
   keep up is dropped samples, never holds the graph's reliable writers back.
+
+Parameters: :data:`PARAMETERS`; ``discover_period_s`` is writable while it runs, the server's
+``port``, ``host`` and ``topics`` are read-only.
 """
 
 from __future__ import annotations

@@ -9,6 +9,9 @@ them with the display frame ``ref/rtn`` (``foxglove/README.md``).
 Started by itself: ``leo node markers`` or ``ros_ws/install/lib/leo_bringup/markers``
 (parameters in ``share/leo_bringup/config/markers.yaml``); in a run:
 ``MarkersNode(parameter_overrides=[...], context=...)`` beside the other nodes.
+
+Parameters: :data:`PARAMETERS`. Writable while it runs (``ros2 param set``): ``publish_every``,
+``trail_s``, ``sphere_m``, ``line_m``, ``toa_altitude_km``; the rest is read-only.
 """
 
 from __future__ import annotations

@@ -29,6 +29,11 @@ through :mod:`leo_dynamics.nodes.protocol`.
 The state published at a burn epoch is the state after the burn (as
 :func:`leo_dynamics.propagation.propagate` returns it), so the bag equals the library's
 trajectory for the same burns.
+
+Parameters: :data:`PARAMETERS` (config/propagator.yaml). Writable while it runs
+(``ros2 param set``): ``max_dv_m_s``, ``controller_timeout_s``, ``startup_timeout_s``,
+``batch_steps``, ``max_lead_steps``, and before the start ``autostart``,
+``expected_subscribers``, ``expected_recorders``; the rest is read-only.
 """
 
 from __future__ import annotations

@@ -16,6 +16,9 @@ It also reports on the hidden ``/guidance/_progress`` (:class:`leo_dynamics.prot
 how many burns and declarations it has published and that nothing it publishes later belongs
 to a sample at or before the last one it answered (a steady 20 Hz timer, and after each
 declaration), for the recorder's reorder buffer; :meth:`GuidanceNode.finish` reports it done.
+
+Parameters: :data:`PARAMETERS` (config/guidance.yaml), all read-only: the controller is built
+from them once, at the start.
 """
 
 from __future__ import annotations

@@ -14,6 +14,10 @@ that nothing it publishes later is stamped at or before the batch's last step (e
 ``PROGRESS_EVERY_STEPS`` steps), which the recorder needs to write the bag in order and the
 propagator to keep its lead; :meth:`ScienceNode.finish` reports it done.
 Topics: TOPICS.md.
+
+Parameters: :data:`PARAMETERS` (config/science.yaml). Writable while it runs (``ros2 param
+set``), from the next batch: ``publish_every``, ``line_of_sight``, ``in_band_every_step``,
+``markers_every``, ``batch_steps``, ``flush_period_s``; the science itself is read-only.
 """
 
 from __future__ import annotations
