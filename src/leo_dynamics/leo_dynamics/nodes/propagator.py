@@ -171,15 +171,8 @@ class PropagatorSettings:
             raise ValueError('spacecraft: at least one spacecraft is needed')
         if not set(self.maneuverable) <= set(self.spacecraft):
             raise ValueError('maneuverable: every maneuverable spacecraft must be published')
-        for name in ('output_step_s', 'duration_s', 'controller_timeout_s', 'max_dv_m_s'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f'{name}: got {value}; allowed range (0, inf)')
-        if self.batch_steps < 1:
-            raise ValueError(f'batch_steps: got {self.batch_steps}; allowed range [1, inf)')
-        if self.max_lead_steps < 1:
-            raise ValueError(f'max_lead_steps: got {self.max_lead_steps}; allowed range '
-                             f'[1, inf)')
+        for field in dataclasses.fields(self):     # the table's types and ranges (InputError)
+            PARAMETERS[field.name].check(getattr(self, field.name))
 
 
 class _OdometryCdr:
