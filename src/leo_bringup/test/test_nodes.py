@@ -224,7 +224,7 @@ def test_autostart_waits_for_a_recorder_on_every_other_topic(ros):
         readers.create_subscription(pub.msg_type, pub.topic_name, lambda m: None, GRAPH_QOS,
                                     raw=True)
     _spin_until(executor, node.ready_to_start)
-    assert {'/clock', '/propagator/status', rejected_topic('leo1')} <= {
+    assert {'/clock', '/propagator/status', '/diagnostics', '/' + rejected_topic('leo1')} <= {
         p.topic_name for p in node._other_pubs()}
 
 

@@ -98,6 +98,6 @@ def test_deploy_then_chao_is_a_valid_sequence_with_a_valid_horizon_topic():
     cls = controller_class('deploy,chao')
     assert cls.stages == ('deploy', 'chao') and cls.needs_states
     topic = horizon_topic('deploy,chao')
-    assert topic == '/guidance/deploy__chao/horizon'
+    assert topic == 'guidance/deploy__chao/horizon'     # relative: a namespace moves it
     from rclpy.validate_topic_name import validate_topic_name
     validate_topic_name(topic)
