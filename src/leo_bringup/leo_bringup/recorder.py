@@ -7,7 +7,8 @@ Subscriptions are raw (the CDR bytes are written untouched). Log time (DESIGN.md
 - a MarkerArray (``/formation/markers``): the stamp of its first marker;
 - a stamped message (every other type the graph publishes starts with a ``std_msgs/Header``, and
   ``rosgraph_msgs/Clock`` with its time, both read straight from the CDR bytes): its stamp;
-  so ``/clock`` at its value, a status at the sim time it reports;
+  so ``/clock`` at its value, a status (``propagator/status``, ``/diagnostics``) at the sim
+  time it reports;
 - a commanded burn (``/formation/<sc>/maneuver``, stamped with its future epoch): the sample
   that commanded it, the ``sample_s`` of the first horizon declaration whose ``sent_<sc>``
   counts it;
@@ -29,7 +30,10 @@ Topics come from an explicit list (the runner knows its graph) and from graph di
 (``discover=True``: a wall-clock timer looks for new topics every 0.1 s). Hidden topics (a
 name part starting with ``_``, such as the propagator's pacing echo) are not recorded, as
 ``ros2 bag record`` leaves them out; nor is ``/rosout`` by default (its messages carry
-wall-clock stamps, so no two bags would be the same). The subscription QoS follows the
+wall-clock stamps, so no two bags would be the same). A run in a namespace (``formation``)
+records only its own: the discovered topics under the namespace, its sim time on
+``/<namespace>/clock``, and of ``/diagnostics`` (which every formation on the domain shares)
+the statuses named after its own nodes. The subscription QoS follows the
 publishers, as rosbag2 does: reliable unless a publisher is best effort, transient-local
 only if every publisher is. The bytes are written as received, except on transient-local
 topics (the declarations and statuses), which are re-serialized: across processes Fast DDS
