@@ -151,21 +151,28 @@ def horizon_name(scenario: Scenario) -> str:
 
 
 def external_instructions(scenario: Scenario, domain_id: int, localhost_only: bool,
-                          timeout_s: float) -> str:
-    """What to tell the user who must start an ``external:NAME`` controller's node."""
-    from leo_dynamics.nodes import horizon_topic
+                          timeout_s: float, namespace: str = '') -> str:
+    """What to tell the user who must start an ``external:NAME`` controller's node (in the
+    run's ``namespace``, if it has one)."""
+    from leo_dynamics.nodes import absolute, clock_remap, horizon_topic
     name = external_controller(scenario.controller)
     env = ros_environment(domain_id, localhost_only)
     prefix = ' '.join(f'{k}={v}' for k, v in env.items())
+    where = ''
+    if namespace:
+        where = (f'  in the run\'s namespace: a node using relative names, started with '
+                 f'--ros-args -r __ns:={namespace} {" ".join(clock_remap(namespace)[1:])}\n')
     return (
         f'external controller {name!r}: waiting up to {timeout_s:g} s for its node on '
         f'{prefix}.\n'
-        f'  it subscribes /formation/<sc>/state (nav_msgs/Odometry; <sc>: '
-        f'{", ".join(scenario.names)}),\n'
-        f'  publishes burns on /formation/<sc>/maneuver (geometry_msgs/Vector3Stamped, stamp = '
-        f'epoch, frame eci or <sc>/rtn; <sc>: {", ".join(scenario.maneuverable)})\n'
-        f'  and its horizon on {horizon_topic(name)} (diagnostic_msgs/DiagnosticArray, '
-        f'reliable transient-local: horizon_s, sample_s, sent_<sc>); see docs/graph.md.\n'
+        f'  it subscribes {absolute("formation/<sc>/state", namespace)} (nav_msgs/Odometry; '
+        f'<sc>: {", ".join(scenario.names)}),\n'
+        f'  publishes burns on {absolute("formation/<sc>/maneuver", namespace)} '
+        f'(geometry_msgs/Vector3Stamped, stamp = epoch, frame eci or <sc>/rtn; <sc>: '
+        f'{", ".join(scenario.maneuverable)})\n'
+        f'  and its horizon on {absolute(horizon_topic(name), namespace)} '
+        f'(diagnostic_msgs/DiagnosticArray, reliable transient-local: horizon_s, sample_s, '
+        f'sent_<sc>); see docs/graph.md.\n{where}'
         f'  e.g.: source scripts/_env.sh && {prefix} python examples/external_controller.py '
         f'--name {name}')
 
@@ -447,7 +454,7 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
         env = ros_environment(lease.domain_id, localhost_only)
         if external is not None:
             text = external_instructions(scenario, lease.domain_id, localhost_only,
-                                         controller_timeout_s)
+                                         controller_timeout_s, namespace)
             if notify is None:
                 sys.stderr.write(text + '\n')
                 sys.stderr.flush()
@@ -538,9 +545,11 @@ def _external_missing(node, name: str) -> str | None:
     """What an external controller's node still lacks in the graph (see _ExternalWait)."""
     from leo_dynamics.nodes import horizon_topic
     from .recorder import is_hidden_topic
-    horizon = horizon_topic(name)
+    horizon = node.resolve_topic_name(horizon_topic(name))
     if node.count_publishers(horizon) == 0:
         return f'no node publishes {horizon}'
+    # Only this run's topics (other formations may share the domain under their namespaces).
+    namespace = node.get_namespace().rstrip('/')
     for sub in node.subscriptions:
         if not is_hidden_topic(sub.topic_name) and \
                 sub.get_publisher_count() < node.count_publishers(sub.topic_name):
@@ -552,9 +561,10 @@ def _external_missing(node, name: str) -> str | None:
             return f'the propagator is not matched to every reader of {pub.topic_name} yet'
     for topic, _types in node.get_topic_names_and_types():
         if topic in ('/rosout', '/parameter_events') or is_hidden_topic(topic) or \
-                not node.count_publishers(topic):
+                not node.count_publishers(topic) or \
+                (namespace and topic != '/diagnostics' and not topic.startswith(namespace + '/')):
             continue
-        if not any(info.node_name == 'recorder'
+        if not any(info.node_name == 'recorder' and info.node_namespace == node.get_namespace()
                    for info in node.get_subscriptions_info_by_topic(topic)):
             return f'the recorder has not subscribed {topic} yet'
     return None

@@ -605,11 +605,12 @@ class PropagatorNode(Node):
         epoch_s = self._epoch.t_from_unix_ns(stamp_ns(msg.header.stamp))
         maneuver = Maneuver(sc, epoch_s, (msg.vector.x, msg.vector.y, msg.vector.z),
                             msg.header.frame_id)
-        foreign = self._unregistered_publishers(maneuver_topic(sc))
+        topic = self.resolve_topic_name(maneuver_topic(sc))
+        foreign = self._unregistered_publishers(topic)
         if foreign:
             self._stepper.refuse_unattributed(
                 maneuver, f'unregistered publisher(s) {", ".join(foreign)} on '
-                          f'{maneuver_topic(sc)}: only the registered controllers\' nodes may '
+                          f'{topic}: only the registered controllers\' nodes may '
                           f'command burns (docs/security.md)', at_s=self.t)
         else:
             self._stepper.receive(maneuver, now_s=float(self._propagator.t))
