@@ -89,13 +89,14 @@ FLUX_REQUIREMENT = 0.005
 #: Colours of the spacecraft (the reference black).
 COLOURS = {'ref': 'k', 'leo1': 'tab:blue', 'leo2': 'tab:orange', 'leo3': 'tab:green'}
 
-_RELATIVE = re.compile(r'^/formation/([^/]+)/relative$')
-_STATE = re.compile(r'^/formation/([^/]+)/state$')
+# A run's topics, under its namespace if it had one (leo sim --namespace: /<ns>/formation/..).
+_RELATIVE = re.compile(r'^(?:/.+)?/formation/([^/]+)/relative$')
+_STATE = re.compile(r'^(?:/.+)?/formation/([^/]+)/state$')
 #: The science node's records (sensor_msgs/JointState; leo_science.nodes, records).
 ANGLES_TOPIC = '/science/angles'
 FLUX_TOPIC = '/science/flux'
-_APPLIED = re.compile(r'^/formation/([^/]+)/maneuver_applied$')
-_HORIZON = re.compile(r'^/guidance/([^/]+)/horizon$')
+_APPLIED = re.compile(r'^(?:/.+)?/formation/([^/]+)/maneuver_applied$')
+_HORIZON = re.compile(r'^(?:/.+)?/guidance/([^/]+)/horizon$')
 IN_BAND_TOPIC = '/science/in_band'
 _ODOMETRY = 'nav_msgs/msg/Odometry'
 _VECTOR3 = 'geometry_msgs/msg/Vector3Stamped'
@@ -757,7 +758,7 @@ class _Collector:
             handler = ('vector3', self._burns, m.group(1))
         elif type_name == _JOINT_STATE and topic.endswith(FLUX_TOPIC):
             handler = ('joint', self._flux_record, None)
-        elif type_name == _DIAGNOSTICS and topic == IN_BAND_TOPIC:
+        elif type_name == _DIAGNOSTICS and topic.endswith(IN_BAND_TOPIC):
             handler = ('diagnostics', self._in_band, None)
         if handler is not None:
             self.handlers[record.id] = (handler, schema)
@@ -1057,7 +1058,7 @@ def collect(bag) -> ReportData:
                                 f'{ROS2_PROFILE!r} (a rosbag2 / leo sim bag of CDR messages)')
     collector.finish()
     counts = collector.counts
-    if not any(counts.get(f'/formation/{sc}/relative') for sc in collector.relative):
+    if not any(n for topic, n in counts.items() if _RELATIVE.match(topic)):
         raise InputError('bag', f'{path} has no /formation/<sc>/relative messages; '
                                 f'allowed: a bag recorded by leo sim')
     # The run's span is that of its states' stamps (not of the log times: a stamp is the
