@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -28,7 +29,6 @@ from leo_bringup import foxglove_bridge, markers_node
 from leo_bringup.domains import allocate_domain
 from leo_dynamics.nodes import GRAPH_QOS, set_stamp, state_topic
 from leo_dynamics.nodes import propagator
-from leo_dynamics.nodes.parameters import yaml_keys
 from leo_guidance.nodes import guidance
 from leo_science.nodes import ANGLES_TOPIC, line_of_sight_topic
 from leo_science.nodes import science
@@ -302,7 +302,9 @@ def test_the_parameter_file_lists_exactly_the_declared_parameters(name):
     path = ROOT / 'src' / package / 'config' / f'{name}.yaml'
     text = path.read_text()
     table = module.PARAMETERS
-    assert yaml_keys(text) - {'use_sim_time'} == set(table)
+    document = yaml.safe_load(text)
+    assert list(document) == ['/**']              # whatever the node's name or namespace
+    assert set(document['/**']['ros__parameters']) - {'use_sim_time'} == set(table)
     comment: list[str] = []
     seen = set()
     for line in text.split('ros__parameters:', 1)[1].splitlines():

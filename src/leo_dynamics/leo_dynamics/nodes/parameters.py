@@ -327,14 +327,3 @@ def declare(node, table: ParameterTable,
     if on_change is not None:
         node.add_post_set_parameters_callback(after_set)
     return values
-
-
-def yaml_keys(text: str) -> set[str]:
-    """The parameter names of a ``/**: ros__parameters:`` parameter file's text."""
-    import yaml
-    document = yaml.safe_load(text) or {}
-    keys = set()
-    for section in document.values():
-        keys |= set((section or {}).get('ros__parameters', {}) or {})
-    return keys
-
