@@ -182,3 +182,17 @@ def test_replay_of_a_namespaced_bag_runs_in_its_namespace(runs, tmp_path):
     # The states as recorded, and the science node's answers to them as the run's.
     for topic in ('/formation_b/formation/leo1/state', '/formation_b/science/angles'):
         assert replayed[topic] == source[topic], topic
+
+
+@pytest.mark.slow
+def test_report_of_a_namespaced_bag_is_the_plain_runs(runs, tmp_path):
+    reports = {}
+    for key in ('a', 'plain'):
+        done = subprocess.run([LEO, 'report', str(runs['bags'][key]), '--out',
+                               str(tmp_path / key), '--json'], capture_output=True, timeout=300)
+        assert done.returncode == 0, done.stderr.decode()
+        reports[key] = json.loads(done.stdout)
+    a, plain = reports['a'], reports['plain']
+    assert a['spacecraft']['leo1']['relative_samples'] > 200
+    for key in ('controller', 'duration_s', 'messages', 'dv_total_m_s', 'spacecraft', 'flux'):
+        assert a[key] == plain[key], key
