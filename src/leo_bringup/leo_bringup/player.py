@@ -474,6 +474,12 @@ def play(bag, *, rate: float = 1.0, topics: Sequence[str] | None = None,
     info = bag_info(bag)
     check_ros2_bag(info, info.path)
     names = {t.name: t for t in info.topics}
+    if CLOCK_TOPIC not in names:
+        # A namespaced run's sim time is /<ns>/clock (its nodes' /clock is remapped there):
+        # played, or generated, on that name.
+        from leo_dynamics.nodes import clock_topic
+        from .namespaces import bag_namespace
+        CLOCK_TOPIC = clock_topic(bag_namespace(info.path, list(names)))  # noqa: N806
     selected = select_topics(list(names), topics=topics, regex=regex,
                              exclude_topics=exclude_topics, exclude_regex=exclude_regex)
     remaps = parse_remaps(remap)

@@ -431,3 +431,47 @@ def test_cli_names_the_option_a_user_typed(tmp_path, run_cli):
         status, out, err = run_cli(['bag', 'play', bag] + argv)
         assert status == 2 and out == '', argv
         assert err.count('\n') == 1 and err.startswith('leo bag play: ') and text in err, err
+
+
+def test_a_namespaced_bag_plays_its_own_clock(tmp_path, ros_context):
+    """A run recorded with ``leo sim --namespace /fa`` has its sim time on /fa/clock (its
+    nodes' /clock remapped there): that is the clock the player plays (never behind a
+    message), and nothing on /clock, where another formation's nodes may listen."""
+    from leo_bringup.bag import LEO_METADATA
+    path = tmp_path / 'ns.mcap'
+    writer = BagWriter(path, chunk_size=2048)
+    writer.set_metadata(LEO_METADATA, {'namespace': '/fa'})
+    writer.add_topic('/fa/clock', 'rosgraph_msgs/msg/Clock')
+    writer.add_topic('/fa/a', 'geometry_msgs/msg/Vector3Stamped')
+    for k in range(20):
+        ns = EPOCH_NS + k * 10_000_000
+        writer.write('/fa/clock', _clock(ns), ns)
+        writer.write('/fa/a', _vector(k), ns)
+    writer.close()
+    node = Node('ns_sink', context=ros_context)
+    heard = {'/clock': [], '/fa/clock': []}
+    for topic in heard:
+        node.create_subscription(Clock, topic, lambda d, t=topic: heard[t].append(d),
+                                 GRAPH_QOS, raw=True)
+    executor = EventsExecutor(context=ros_context)
+    executor.add_node(node)
+    sent = []
+    try:
+        thread = threading.Thread(target=play, args=(path,), kwargs=dict(
+            rate=1e6, context=ros_context,
+            on_publish=lambda topic, ns, from_bag: sent.append((topic, from_bag))))
+        thread.start()
+        deadline = time.monotonic() + 20
+        while (thread.is_alive() or len(heard['/fa/clock']) < 20) and \
+                time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        thread.join(timeout=5)
+        for _ in range(10):                  # anything late on /clock would show now
+            executor.spin_once(timeout_sec=0.02)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+    assert [_clock_ns(d) for d in heard['/fa/clock']] == [EPOCH_NS + k * 10_000_000
+                                                          for k in range(20)]
+    assert heard['/clock'] == []
+    assert sent.count(('/fa/clock', True)) == 20 and ('/clock', False) not in sent
