@@ -318,3 +318,44 @@ def test_the_parameter_file_lists_exactly_the_declared_parameters(name):
                 seen.add(key)
             comment = []
     assert seen == set(table)
+
+
+def test_declare_checks_start_values_and_hands_writable_ones_to_on_change(ros_context):
+    """leo_dynamics.nodes.parameters.declare on a bare node, through rclpy's own
+    set_parameters (what the service calls): the start check, the on-set refusals, on_change."""
+    import rclpy
+
+    from leo_dynamics.nodes.parameters import Param, ParameterTable, declare
+    from leo_dynamics.validation import InputError
+    table = ParameterTable(Param('step_s', 1.0, 'step', 's', '(0, inf)', read_only=False),
+                           Param('name', 'a', 'a name', choices=('a', 'b')))
+    made = []
+
+    def node(**values):
+        made.append(rclpy.create_node(f'n{len(made)}', context=ros_context,
+                                      start_parameter_services=False,
+                                      parameter_overrides=[Parameter(k, value=v)
+                                                           for k, v in values.items()]))
+        return made[-1]
+    try:
+        with pytest.raises(InputError, match=r'^step_s: got 0.0; allowed range \(0, inf\) s$'):
+            declare(node(step_s=0.0), table, print)
+        with pytest.raises(InputError, match=r"^name: got 'c'; allowed: a, b$"):
+            declare(node(name='c'), table, print)
+        with pytest.raises(ValueError, match='need an on_change'):
+            declare(node(), table)
+        seen = []
+        n = node(step_s=2.0)
+        assert declare(n, table, seen.append) == {'step_s': 2.0, 'name': 'a'}
+        assert n.set_parameters([Parameter('step_s', value=3.0)])[0].successful
+        assert seen == [{'step_s': 3.0}]
+        refused = n.set_parameters([Parameter('step_s', value=0.0)])[0]
+        assert not refused.successful and refused.reason == ('step_s: got 0.0; allowed range '
+                                                             '(0, inf) s')
+        refused = n.set_parameters([Parameter('name', value='b')])[0]
+        assert not refused.successful and 'read-only' in refused.reason
+        assert seen == [{'step_s': 3.0}] and n.get_parameter('step_s').value == 3.0
+        assert n.get_parameter('name').value == 'a'
+    finally:
+        for m in made:
+            m.destroy_node()
