@@ -129,5 +129,7 @@ export AMENT_PREFIX_PATH="$LEO_WS/install:$LEO_VENV"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$LEO_VENV/numba-cache}"
+# The science tables (reference fluxes) computed once and kept: leo_science.table_cache.
+export LEO_CACHE_DIR="${LEO_CACHE_DIR-$LEO_VENV/leo-cache}"
 export LEO_ROOT
 set +u

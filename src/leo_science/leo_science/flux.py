@@ -36,6 +36,7 @@ from scipy.interpolate import CubicSpline
 
 from .brdf import SOLAR_IRRADIANCE_1AU, radiance
 from .quadrature import interpolatory_weights_mu, quadrature_rule
+from .table_cache import cached_values
 
 #: Relative flux error the science requires (Sec. 2: "the albedo must be measured to within
 #: 0.5% accuracy").
@@ -104,20 +105,34 @@ class _AlbedoTable:
     FINE_FROM = np.deg2rad(75.0)
 
     def __init__(self, flux_per_irradiance, spacing: float = np.deg2rad(0.5),
-                 kappa_max: float = np.deg2rad(89.0), breaks=()):
+                 kappa_max: float = np.deg2rad(89.0), breaks=(), cache_parts=None):
         self._direct = flux_per_irradiance
         self.kappa_max = kappa_max
         edges = np.unique(np.concatenate([[0.0, self.FINE_FROM, kappa_max],
                                           [b for b in breaks if 0.0 < b < kappa_max]]))
         self._edges = edges
-        self._splines = []
+        segments = []
         for low, high in zip(edges[:-1], edges[1:]):
             step = spacing if high <= self.FINE_FROM + 1e-12 else spacing / 5.0
             count = max(4, int(np.ceil((high - low) / step)) + 1)
-            kappa = np.linspace(low, high, count)
+            segments.append(np.linspace(low, high, count))
+        kappa_all = np.concatenate(segments)
+
+        def flux_at_nodes():
             # The albedo F / (mu0 E0) is the smoother function (constant for a Lambertian).
-            albedo = flux_per_irradiance(np.cos(kappa)) / np.cos(kappa)
-            self._splines.append(CubicSpline(kappa, albedo))
+            return flux_per_irradiance(np.cos(kappa_all)) / np.cos(kappa_all)
+
+        if cache_parts is None:
+            albedo_all = flux_at_nodes()
+        else:     # the same numbers every run: kept on disk (leo_science.table_cache)
+            albedo_all = cached_values(type(self).__name__, (
+                *cache_parts, tuple(edges.tolist()), float(spacing), float(kappa_max)),
+                flux_at_nodes)
+        self._splines = []
+        start = 0
+        for kappa in segments:
+            self._splines.append(CubicSpline(kappa, albedo_all[start:start + kappa.size]))
+            start += kappa.size
 
     def __call__(self, kappa, irradiance=SOLAR_IRRADIANCE_1AU):
         """Flux [W/m^2] at Sun zenith angle(s) ``kappa`` [rad] (< 90 deg)."""
@@ -146,15 +161,17 @@ class ReferenceFluxTable(_AlbedoTable):
     """
 
     def __init__(self, model, spacing: float = np.deg2rad(0.5),
-                 kappa_max: float = np.deg2rad(89.0)):
+                 kappa_max: float = np.deg2rad(89.0), cache: bool = True):
         self.model = model
         super().__init__(lambda mu0: reference_flux(model, mu0, irradiance=1.0), spacing,
-                         kappa_max)
+                         kappa_max, cache_parts=(model, REFERENCE_NODES_MU,
+                                                 REFERENCE_NODES_PHI) if cache else None)
 
 
 @functools.lru_cache(maxsize=None)
 def reference_table(model) -> ReferenceFluxTable:
-    """The shared :class:`ReferenceFluxTable` of a surface model (built once, 0.1-0.3 s)."""
+    """The shared :class:`ReferenceFluxTable` of a surface model (built once per process
+    from the disk cache, :mod:`leo_science.table_cache`; ~1 s to compute)."""
     return ReferenceFluxTable(model)
 
 
@@ -168,7 +185,8 @@ def ideal_array_table(model, rule='gauss-legendre', n=3) -> _AlbedoTable:
     """
     mu_i, _ = quadrature_rule(rule, n)
     return _AlbedoTable(lambda mu0: ideal_array_flux(model, mu0, rule, n, irradiance=1.0),
-                        breaks=tuple(np.arccos(mu_i)))
+                        breaks=tuple(np.arccos(mu_i)),
+                        cache_parts=('ideal', model, rule, n, AZIMUTH_NODES))
 
 
 def ideal_array_flux(model, mu0, rule='gauss-legendre', n=3, irradiance=SOLAR_IRRADIANCE_1AU):
