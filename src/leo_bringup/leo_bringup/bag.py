@@ -25,10 +25,12 @@ order. :func:`recover_bag` rewrites such a file into a valid, indexed bag.
 
 from __future__ import annotations
 
+import array
 import json
 import os
 import re
 import struct
+import sys
 import zlib
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -305,6 +307,17 @@ _MAGIC = b'\x89MCAP0\r\n'
 #: Opcode, record length, channel id, sequence, log time, publish time (MCAP spec, Message).
 _MESSAGE = struct.Struct('<BQHIQQ')
 _MESSAGE_FIXED = _MESSAGE.size - 9
+#: A MessageIndex record's opcode, length, channel id and records' byte length.
+_MESSAGE_INDEX_HEAD = struct.Struct('<BQHI')
+
+
+def _U64_ARRAY(values):
+    """``values`` (ints) as little-endian uint64 (the array module's native order is the
+    machine's; MCAP is little-endian)."""
+    out = array.array('Q', values)
+    if sys.byteorder != 'little':
+        out.byteswap()
+    return out
 
 
 class BagWriter:
@@ -454,7 +467,8 @@ class BagWriter:
 
     def _close_chunk(self) -> None:
         from mcap.data_stream import RecordBuilder
-        from mcap.records import Chunk, ChunkIndex, MessageIndex
+        from mcap.opcode import Opcode
+        from mcap.records import Chunk, ChunkIndex
         if not self._chunk_parts:
             return
         data = b''.join(self._chunk_parts)
@@ -464,15 +478,23 @@ class BagWriter:
                       compression='zstd', data=compressed)
         builder = RecordBuilder()
         chunk.write(builder)
-        chunk_length = builder.count
+        parts = [builder.end()]
+        chunk_length = len(parts[0])
         chunk_offset = self._stream.tell()
         offsets = {}
+        position = chunk_offset + chunk_length
         for channel_id, flat in self._chunk_index.items():
-            offsets[channel_id] = chunk_offset + builder.count
-            MessageIndex(channel_id=channel_id,
-                         records=list(zip(flat[0::2], flat[1::2]))).write(builder)
-        index_length = builder.count - chunk_length
-        self._stream.write(builder.end())
+            # A MessageIndex record packed whole: its (log time, offset) pairs are the flat
+            # list itself, as little-endian uint64 (what mcap's MessageIndex.write emits
+            # field by field, tested).
+            offsets[channel_id] = position
+            pairs = _U64_ARRAY(flat).tobytes()
+            parts.append(_MESSAGE_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + len(pairs),
+                                                    channel_id, len(pairs)))
+            parts.append(pairs)
+            position += _MESSAGE_INDEX_HEAD.size + len(pairs)
+        index_length = position - chunk_offset - chunk_length
+        self._stream.write(b''.join(parts))
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=self._chunk_start, message_end_time=self._chunk_end,
             chunk_start_offset=chunk_offset, chunk_length=chunk_length,

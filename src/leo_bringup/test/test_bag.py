@@ -329,3 +329,18 @@ def test_bytes_damaged_anywhere_never_give_a_traceback(tmp_path):
         assert len(known) == len(got)
         assert known == sorted(known)
     assert refused < 300
+
+
+def test_message_index_records_are_what_mcap_writes(tmp_path):
+    # The writer packs each MessageIndex record whole; mcap's own record writer, fed the same
+    # (log time, offset) pairs, must give the same bytes.
+    from mcap.data_stream import RecordBuilder
+    from mcap.opcode import Opcode
+    from mcap.records import MessageIndex
+    from leo_bringup.bag import _MESSAGE_INDEX_HEAD, _U64_ARRAY
+    flat = [EPOCH_NS, 0, EPOCH_NS + 7, 123, 2 ** 64 - 1, 2 ** 40]
+    builder = RecordBuilder()
+    MessageIndex(channel_id=3, records=list(zip(flat[0::2], flat[1::2]))).write(builder)
+    pairs = _U64_ARRAY(flat).tobytes()
+    assert _MESSAGE_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + len(pairs), 3, len(pairs)) + pairs \
+        == builder.end()
