@@ -6,7 +6,8 @@ recording on, against the rclpy cost of moving the same messages the way the gra
   the EventsExecutor. Wall time from start to finalised bag.
 - ``floor``: exactly the graph's transport work and no more (``floor.work`` lists it): for
   every topic of the graph's bag, a publisher sending as many messages of the same type and
-  size (the bag's own serialized bytes), in the graph's per-step interleaving, 32 steps per
+  size (the bag's own serialized bytes; through ``raw_publish``, as the nodes send theirs),
+  in the graph's per-step interleaving, 32 steps per
   batch; batches paced as the propagator paces them (an ``Empty`` echo on the pace topic
   through a raw subscription, the next batch when it comes back); the graph's subscriptions:
   a raw one per recorded topic (the recorder), a raw one per state topic (the science node),
@@ -42,7 +43,7 @@ def _floor(bag: Path, days_fraction: float, executor_kind: str) -> dict:
     from rclpy.signals import SignalHandlerOptions
     from rclpy.task import Future
     from std_msgs.msg import Empty
-    from leo_dynamics.nodes import CLOCK_TOPIC, GRAPH_QOS, PACE_TOPIC
+    from leo_dynamics.nodes import CLOCK_TOPIC, GRAPH_QOS, PACE_TOPIC, raw_publish
     from leo_dynamics.nodes.propagator import DEFAULT_BATCH_STEPS
     from leo_bringup.bag import bag_info, read_messages
     from leo_bringup.domains import allocate_domain
@@ -69,7 +70,9 @@ def _floor(bag: Path, days_fraction: float, executor_kind: str) -> dict:
                signal_handler_options=SignalHandlerOptions.NO)
     work = {'recorder_raw_subscriptions': 0, 'science_raw_state_subscriptions': 0,
             'clock_deserializing_subscriptions': 0, 'pace_raw_subscriptions': 1,
-            'steps_per_batch': DEFAULT_BATCH_STEPS, 'spin': f'spin_until_future_complete in '
+            'steps_per_batch': DEFAULT_BATCH_STEPS,
+            'publish': "the publisher handle's publish_raw (raw_publish), as the graph's nodes",
+            'spin': f'spin_until_future_complete in '
             f'{SLICE_S:g} s slices (a steady timer ends each)', 'executor': executor_kind}
     try:
         pub_node = Node('floor_pub', context=context, start_parameter_services=False)
@@ -99,6 +102,8 @@ def _floor(bag: Path, days_fraction: float, executor_kind: str) -> dict:
                                sample[topic.name], n_messages))
             total += n_messages * subscribers
             published += n_messages
+        # As the graph's nodes publish serialized messages (leo_dynamics.nodes.raw_publish).
+        sends_raw = [(raw_publish(pub), data, sends) for pub, data, sends in publishers]
         pace_pub = pub_node.create_publisher(Empty, PACE_TOPIC, GRAPH_QOS)
         executor = (events_executor(context) if executor_kind == 'events'
                     else SingleThreadedExecutor(context=context))
@@ -112,10 +117,10 @@ def _floor(bag: Path, days_fraction: float, executor_kind: str) -> dict:
             # the next batch (by then every subscriber has taken this one).
             k0 = done[0]
             for k in range(k0, min(k0 + DEFAULT_BATCH_STEPS, n_steps)):
-                for pub, data, sends in publishers:
+                for send, data, sends in sends_raw:
                     # Integer arithmetic: exactly `sends` messages over the n steps.
                     for _ in range((k + 1) * sends // n_steps - k * sends // n_steps):
-                        pub.publish(data)
+                        send(data)
                 done[0] = k + 1
             if done[0] < n_steps:
                 paces[0] += 1

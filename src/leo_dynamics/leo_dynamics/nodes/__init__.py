@@ -54,6 +54,18 @@ PROGRESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 HOLD_BACK_LIMIT_S = 60.0
 
 
+def raw_publish(publisher):
+    """``publisher``'s publish of already serialized bytes, without rclpy's per-call wrapper.
+
+    ``Publisher.publish`` checks the argument's type and enters the handle's context on every
+    call; the graph's nodes publish bytes they serialized themselves (hundreds of thousands of
+    messages a run) from executor callbacks, with publishers that live as long as the node,
+    so they call the handle's ``publish_raw`` directly. It raises ``RCLError`` as
+    ``publish`` does (then :func:`publish_held_back`).
+    """
+    return publisher.handle.publish_raw
+
+
 def publish_held_back(publisher, message, limit_s: float = HOLD_BACK_LIMIT_S) -> float:
     """Publish ``message`` on a reliable keep-all ``publisher`` whose history is full.
 

@@ -64,8 +64,9 @@ from ..stepping import Stepper, output_grid
 from ..timescales import EpochClock
 from . import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, GRAPH_QOS, HOLD_BACK_LIMIT_S, LATCHED_QOS,
                PACE_TOPIC, PROGRESS_QOS, STATUS_TOPIC, applied_topic, clock_cdr,
-               horizon_topic, maneuver_topic, publish_held_back, rejected_topic,
-               relative_child_frame, relative_topic, spin_main, stamp_ns, state_topic)
+               horizon_topic, maneuver_topic, publish_held_back, raw_publish,
+               rejected_topic, relative_child_frame, relative_topic, spin_main, stamp_ns,
+               state_topic)
 from .protocol import (applied_to_message, horizon_from_message, progress_from_message,
                        progress_to_message, progress_topic, rejected_to_message,
                        status_to_message)
@@ -285,6 +286,10 @@ class PropagatorNode(Node):
                                      self._on_follower, PROGRESS_QOS)
 
         self._odom = [_OdometryCdr(ECI_FRAME, sc) for sc in s.spacecraft]
+        # The per-sample publishes, without rclpy's per-call wrapper (raw_publish).
+        self._clock_send = raw_publish(self._clock_pub)
+        self._state_sends = [raw_publish(pub) for pub in self._state_pubs]
+        self._relative_sends = [raw_publish(pub) for _k, pub, _template in self._relative]
 
         #: Burns applied (:class:`~leo_dynamics.protocol.AppliedBurn`, with the commanded
         #: frame and dv and the state just after the burn).
@@ -487,7 +492,7 @@ class PropagatorNode(Node):
     def _publish_clock(self, ns: int) -> None:
         data = clock_cdr(ns)
         try:
-            self._clock_pub.publish(data)
+            self._clock_send(data)
         except _rclpy.RCLError:
             self.held_back_s += publish_held_back(self._clock_pub, data)
         self.published += 1
@@ -497,10 +502,11 @@ class PropagatorNode(Node):
         ns = self._epoch.unix_ns(t_s)
         sec, nanosec = divmod(ns, 1_000_000_000)
         self._publish_clock(ns)
-        for pub, template, row in zip(self._state_pubs, self._odom, states.tolist()):
+        for pub, send, template, row in zip(self._state_pubs, self._state_sends, self._odom,
+                                            states.tolist()):
             data = template.fill(sec, nanosec, row)
             try:
-                pub.publish(data)
+                send(data)
             except _rclpy.RCLError:     # a reader in another process lags: wait for it
                 self.held_back_s += publish_held_back(pub, data)
         self.published += len(self._state_pubs)
@@ -509,10 +515,11 @@ class PropagatorNode(Node):
                 states = np.asarray(states)
                 relative = relative_state_rtn(states[self._relative_index],
                                               states[self._relative_others])
-            for (_k, pub, template), row in zip(self._relative, relative.tolist()):
+            for (_k, pub, template), send, row in zip(self._relative, self._relative_sends,
+                                                      relative.tolist()):
                 data = template.fill(sec, nanosec, row)
                 try:
-                    pub.publish(data)
+                    send(data)
                 except _rclpy.RCLError:
                     self.held_back_s += publish_held_back(pub, data)
             self.published += len(self._relative)

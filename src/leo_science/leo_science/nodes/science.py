@@ -37,8 +37,8 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from leo_dynamics.constants import TOP_OF_ATMOSPHERE_ALTITUDE
-from leo_dynamics.nodes import (GRAPH_QOS, PROGRESS_QOS, publish_held_back, spin_main,
-                                state_topic)
+from leo_dynamics.nodes import (GRAPH_QOS, PROGRESS_QOS, publish_held_back, raw_publish,
+                                spin_main, state_topic)
 from leo_dynamics.nodes.parameters import Param, ParameterTable, declare
 from leo_dynamics.nodes.protocol import Progress, progress_to_message, progress_topic
 from leo_dynamics.protocol import DONE_NS
@@ -220,6 +220,7 @@ class ScienceNode(Node):
         self._flux_writer = JointStateWriter('', flux_names(cfg.surfaces))
         # Messages published per topic, and the earliest stamp a later message can have.
         markers = [self._markers_pub] if self._markers_pub is not None else []
+        self._sends = {}
         self._counts = {pub: 0 for pub in [*self._los_pubs.values(), self._angles_pub,
                                            self._target_pub, self._in_band_pub, self._flux_pub,
                                            *markers]}
@@ -381,8 +382,11 @@ class ScienceNode(Node):
                 for k in range(len(scored))]
 
     def _publish(self, publisher, data: bytes) -> None:
+        send = self._sends.get(publisher)
+        if send is None:     # rclpy's publish without its per-call wrapper (raw_publish)
+            send = self._sends[publisher] = raw_publish(publisher)
         try:
-            publisher.publish(data)  # serialized already (see _cdr)
+            send(data)  # serialized already (see _cdr)
         except _rclpy.RCLError:     # the recorder in another process lags: wait for it
             publish_held_back(publisher, data)
         self.published += 1
