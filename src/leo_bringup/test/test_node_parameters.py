@@ -267,6 +267,53 @@ def test_a_writable_propagator_parameter_changes_when_it_starts(remote):
     assert r.node._stepper.max_dv_m_s == 0.5
 
 
+def test_a_writable_markers_parameter_changes_what_is_published(remote, ros_context):
+    """The markers node, publish_every = 2 set after 3 samples (t = 0, 1, 2 min): of the next
+    four, t = 4 and 6 min (the 5th and 7th: every other one, counted from the first) are
+    drawn, with the spheres' diameter sphere_m set with it."""
+    import rclpy
+    from visualization_msgs.msg import MarkerArray
+
+    from leo_dynamics.nodes import relative_topic
+    from leo_science.nodes.markers import MARKERS_TOPIC
+    r = remote('markers')
+    source = rclpy.create_node('fake_propagator', context=ros_context)
+    sink = rclpy.create_node('sink', context=ros_context)
+    r.executor.add_node(source)
+    r.executor.add_node(sink)
+    try:
+        companions = ['leo1', 'leo2', 'leo3']
+        pubs = {sc: source.create_publisher(Odometry, relative_topic(sc), GRAPH_QOS)
+                for sc in companions}
+        drawn = []
+        sink.create_subscription(MarkerArray, MARKERS_TOPIC, drawn.append, GRAPH_QOS)
+        r.spin_until(lambda: all(p.get_subscription_count() == 1 for p in pubs.values())
+                     and sink.count_publishers(MARKERS_TOPIC) == 1)
+
+        def samples(first, n):
+            for k in range(first, first + n):
+                for j, sc in enumerate(companions):
+                    msg = Odometry()
+                    set_stamp(msg.header.stamp, EPOCH_NS + 60 * k * 10 ** 9)
+                    msg.pose.pose.position.x = 1000.0 * (j + 1) + k
+                    pubs[sc].publish(msg)
+            r.spin_until(lambda: r.node.samples == first + n)
+
+        samples(0, 3)
+        r.spin_until(lambda: len(drawn) == 3)
+        assert r.set('publish_every', 2).successful
+        assert r.set('sphere_m', 500.0).successful
+        samples(3, 4)
+        r.spin_until(lambda: len(drawn) == 5)
+        assert [m.markers[0].header.stamp.sec - EPOCH_NS // 10 ** 9 for m in drawn[3:]] == \
+            [60 * 4, 60 * 6]
+        spheres = [mk.scale.x for m in drawn for mk in m.markers if mk.type == mk.SPHERE]
+        assert 200.0 in spheres and spheres[-1] == 500.0
+    finally:
+        source.destroy_node()
+        sink.destroy_node()
+
+
 @pytest.mark.parametrize('name, setting, words', [
     ('propagator', 'output_step_s:=-1.0', 'output_step_s: got -1.0; allowed range (0, inf) s'),
     ('propagator', 'output_step_s:=60', 'output_step_s: got an integer 60; expected a double'),
