@@ -32,6 +32,10 @@ prints the command), e.g.::
     scripts/leo sim --controller external:kick --domain-id 42 &
     source scripts/_env.sh && ROS_DOMAIN_ID=42 python examples/external_controller.py
 
+Against a run in a namespace (``leo sim --namespace /formation_a``) give it the run's
+namespace and clock: ``... external_controller.py --ros-args -r __ns:=/formation_a
+-r /clock:=/formation_a/clock`` (its topic names are relative).
+
 Options: ``--name`` (default ``kick``), ``--target`` (``leo1``), ``--dv`` R,T,N [m/s]
 (``0,0.01,0``), ``--frame`` (``rtn`` or ``eci``), ``--delay-s`` (30), ``--spacecraft``
 (``ref,leo1,leo2,leo3``), ``--timeout`` (600 s).
@@ -81,15 +85,16 @@ class KickController(Node):
         self.first_ns = None           # stamp of the first sample: t = 0 of the run
         self.done = False
         self.ended = False
+        # Relative names: a namespace (--ros-args -r __ns:=/formation_a) moves them all.
         self.burn_pub = self.create_publisher(Vector3Stamped,
-                                              f'/formation/{args.target}/maneuver', DATA_QOS)
+                                              f'formation/{args.target}/maneuver', DATA_QOS)
         self.horizon_pub = self.create_publisher(
-            DiagnosticArray, f'/guidance/{args.name.replace("-", "_")}/horizon', LATCHED_QOS)
+            DiagnosticArray, f'guidance/{args.name.replace("-", "_")}/horizon', LATCHED_QOS)
         self.state_subs = [
-            self.create_subscription(Odometry, f'/formation/{sc}/state',
+            self.create_subscription(Odometry, f'formation/{sc}/state',
                                      lambda msg, sc=sc: self.on_state(sc, msg), DATA_QOS)
             for sc in self.spacecraft]
-        self.create_subscription(DiagnosticArray, '/propagator/status', self.on_status,
+        self.create_subscription(DiagnosticArray, 'propagator/status', self.on_status,
                                  LATCHED_QOS)
         # Everything is created; now say "wait for me".
         self.publish_horizon(-math.inf, -math.inf, stamp=None)
@@ -159,7 +164,8 @@ def parse_args(argv=None):
                         help='every published spacecraft (the states of one sample)')
     parser.add_argument('--timeout', type=float, default=600.0,
                         help='leave after this many wall-clock seconds whatever happens')
-    args = parser.parse_args(argv)
+    from rclpy.utilities import remove_ros_args
+    args = parser.parse_args(remove_ros_args(sys.argv if argv is None else ['prog', *argv])[1:])
     try:
         args.dv = tuple(float(x) for x in args.dv.split(','))
     except ValueError:
@@ -173,7 +179,7 @@ def parse_args(argv=None):
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    rclpy.init()
+    rclpy.init(args=sys.argv if argv is None else ['prog', *argv])   # --ros-args too
     node = KickController(args)
     deadline = time.monotonic() + args.timeout
     try:
