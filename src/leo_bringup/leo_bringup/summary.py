@@ -297,17 +297,17 @@ def read_run_series(bag_path, scenario, step_s: float = GEOMETRY_STEP_S,
     angle_reader, zenith_names, zenith_columns = JointStateReader(), None, {}
     flags: list = []
     decode_flags = None
-    for schema, topic, data in _raw_messages(
-            info, list(state_topics) + [angles_topic, in_band_topic]):
-        if topic in state_topics:
-            ns, row = odometry_state(data)
-            sc = state_topics[topic]
-            if round((ns - epoch_ns) / output_ns) % stride == 0:
-                kept[sc][0].append(ns)
-                kept[sc][1].extend(row)
-            else:
-                last[sc] = (ns, row)
-        elif topic == angles_topic:
+    for topic, stamps, rows in _odometry_blocks(info, list(state_topics)):
+        sc = state_topics[topic]
+        on_grid = np.rint((stamps - epoch_ns) / output_ns).astype(np.int64) % stride == 0
+        kept[sc][0].extend(stamps[on_grid].tolist())
+        kept[sc][1].extend(rows[on_grid].reshape(-1).tolist())
+        if not on_grid[-1]:
+            last[sc] = (int(stamps[-1]), tuple(rows[-1].tolist()))
+        else:
+            last.pop(sc, None)
+    for schema, topic, data in _raw_messages(info, [angles_topic, in_band_topic]):
+        if topic == angles_topic:
             stamp, values = angle_reader.read(data)
             if angle_reader.names is not zenith_names:
                 zenith_names = angle_reader.names      # '<sc>/view_zenith' [rad]
@@ -330,9 +330,10 @@ def read_run_series(bag_path, scenario, step_s: float = GEOMETRY_STEP_S,
             kept[sc][1].extend(row)
     series = {sc: _sorted(np.frombuffer(t, dtype=np.int64), np.frombuffer(v).reshape(-1, 6))
               for sc, (t, v) in kept.items()}
-    common = np.unique(series[names[0]][0])
+    common = _distinct(series[names[0]][0])
     for t, _v in series.values():
-        common = np.intersect1d(common, t)        # the samples every spacecraft has
+        # The samples every spacecraft has (sorted, distinct: intersect1d needs no sort).
+        common = np.intersect1d(common, _distinct(t), assume_unique=True)
     states = np.zeros((common.size, len(names), 6))
     for k, sc in enumerate(names):
         t, v = series[sc]
@@ -354,9 +355,9 @@ def read_run_series(bag_path, scenario, step_s: float = GEOMETRY_STEP_S,
 def _raw_messages(info, topics):
     """(schema, topic, CDR bytes) of ``topics`` in file order.
 
-    A complete bag is read chunk by chunk through its chunk indexes, walking each chunk's
-    records with ``struct`` (the ``mcap`` package's log-time-ordered reader spends ~50 us a
-    message, ten times this, on ordering and record objects); an incomplete one
+    A complete bag is read chunk by chunk through its chunk and message indexes, taking only
+    these topics' records (the ``mcap`` package's log-time-ordered reader spends ~50 us a
+    message on ordering and record objects, and a walk visits every record); an incomplete one
     (``run.mcap.tmp`` of a killed run) goes through :func:`leo_bringup.bag.read_messages`.
     """
     from .bag import read_messages
@@ -364,41 +365,142 @@ def _raw_messages(info, topics):
         for schema, channel, message in read_messages(info.path, topics, recover=True):
             yield schema, channel.topic, message.data
         return
+    from mcap.reader import make_reader
+    with open(info.path, 'rb') as f:
+        summary = make_reader(f).get_summary()
+    schemas = {ch.topic: summary.schemas.get(ch.schema_id) for ch in summary.channels.values()}
+    for records, by_topic in _indexed_chunks(info, topics):
+        # The chunk's messages of these topics in file order (the bag's log-time order).
+        merged = sorted((int(o), topic) for topic, (_r, offsets) in by_topic.items()
+                        for o in offsets.tolist())
+        for offset, topic in merged:
+            (length,) = struct.unpack_from('<Q', records, offset + 1)
+            # opcode (1), length (8), channel id (2), sequence (4), log and publish time (16)
+            yield schemas[topic], topic, records[offset + 31:offset + 9 + length]
+
+
+#: Odometry messages decoded together from a bag without indexes.
+_BLOCK_MESSAGES = 4096
+
+
+def _odometry_rows(messages: list) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps [ns] (n,), states (n, 6)) of serialized nav_msgs/Odometry messages (bytes),
+    one by one with :func:`odometry_state`."""
+    decoded = [odometry_state(m) for m in messages]
+    return (np.array([ns for ns, _row in decoded], dtype=np.int64),
+            np.array([row for _ns, row in decoded], dtype=np.float64).reshape(-1, 6))
+
+
+def _odometry_columns(buffer: np.ndarray, starts: np.ndarray, first: bytes):
+    """(stamps [ns], states (n, 6)) of the Odometry messages at ``starts`` in ``buffer``,
+    read as columns, when they share the layout of ``first`` (little-endian, the same frame
+    ids); None otherwise."""
+    if first[1] != 1:
+        return None
+    _order, _ns, offset = _cdr_stamp(first)
+    (length,) = struct.unpack_from('<I', first, _aligned(offset, 4))
+    position = _aligned(_aligned(offset, 4) + 4 + length, 8)
+    prefix = _gather(buffer, starts + 12, position - 12)
+    if not (np.all(_gather(buffer, starts + 1, 1) == 1) and np.all(prefix == prefix[0])):
+        return None
+    stamp = _gather(buffer, starts + 4, 8)
+    stamps = (stamp[:, :4].copy().view('<i4')[:, 0].astype(np.int64) * 1_000_000_000
+              + stamp[:, 4:].copy().view('<u4')[:, 0])
+    # pose: position (3), orientation (4), covariance (36); then twist.linear (3).
+    rows = np.concatenate([_gather(buffer, starts + position, 24).view('<f8'),
+                           _gather(buffer, starts + position + 8 * 43, 24).view('<f8')], axis=1)
+    return stamps, rows
+
+
+def _odometry_blocks(info, topics):
+    """(topic, stamps [ns] (n,), states (n, 6) [m, m/s]) of the Odometry messages of
+    ``topics``, each topic's in file order, a block per chunk (or per
+    :data:`_BLOCK_MESSAGES` messages of a bag without indexes).
+
+    A complete bag is read through its chunks' message indexes: the stamps and states of a
+    topic's messages are gathered from the decompressed chunk as columns when the messages
+    share a length and a layout (no Python per message; :func:`_odometry_columns`).
+    """
+    if not info.complete:
+        pending: dict[str, list] = {}
+        for _schema, topic, data in _raw_messages(info, topics):
+            block = pending.setdefault(topic, [])
+            block.append(data)
+            if len(block) >= _BLOCK_MESSAGES:
+                yield (topic, *_odometry_rows(block))
+                pending[topic] = []
+        for topic, block in pending.items():
+            if block:
+                yield (topic, *_odometry_rows(block))
+        return
+    for _records, by_topic in _indexed_chunks(info, topics):
+        for topic, (records, offsets) in by_topic.items():
+            buffer = np.frombuffer(records, dtype=np.uint8)
+            # Each Message record: opcode (1), length (8), channel id (2), sequence (4), log
+            # time (8), publish time (8), then the data.
+            lengths = _gather(buffer, offsets + 1, 8).view('<u8')[:, 0]
+            first = records[int(offsets[0]) + 31:int(offsets[0]) + 9 + int(lengths[0])]
+            columns = (_odometry_columns(buffer, offsets + 31, first)
+                       if np.all(lengths == lengths[0]) else None)
+            if columns is None:
+                columns = _odometry_rows([records[o + 31:o + 9 + n] for o, n in
+                                          zip(offsets.tolist(), lengths.tolist())])
+            yield (topic, *columns)
+
+
+def _gather(buffer: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
+    """The (n, width) bytes of ``buffer`` from each of ``starts`` (a fresh array)."""
+    return buffer[starts.astype(np.int64)[:, None] + np.arange(width)]
+
+
+def _indexed_chunks(info, topics):
+    """Per chunk of a complete bag holding any of ``topics``: (its decompressed records,
+    {topic: (the records, offsets (n,) of the topic's Message records in them)}), from the
+    chunk's MessageIndex records (no walk over the other topics' records)."""
     import zstandard
     from mcap.reader import make_reader
     wanted = set(topics)
     with open(info.path, 'rb') as f:
         summary = make_reader(f).get_summary()
-        channels = {cid: (summary.schemas.get(ch.schema_id), ch.topic)
-                    for cid, ch in summary.channels.items() if ch.topic in wanted}
-        if not channels:
-            return
+        channels = {cid: ch.topic for cid, ch in summary.channels.items() if ch.topic in wanted}
         decompress = zstandard.ZstdDecompressor()
         for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
-            if not set(index.message_index_offsets) & set(channels):
+            ours = [(cid, offset) for cid, offset in sorted(index.message_index_offsets.items())
+                    if cid in channels]
+            if not ours:
                 continue
-            f.seek(index.chunk_start_offset + 9)        # opcode (1) and record length (8)
-            chunk = f.read(index.chunk_length - 9)
-            (size,) = struct.unpack_from('<Q', chunk, 16)
-            (name_length,) = struct.unpack_from('<I', chunk, 28)
-            compression = chunk[32:32 + name_length].decode()
-            start = 32 + name_length + 8                # records follow their u64 length
-            records = chunk[start:]
-            if compression == 'zstd':
-                records = decompress.decompress(records, max_output_size=size)
-            elif compression:
-                raise ValueError(f'{info.path}: chunk compression {compression!r} is not read')
-            position, end = 0, len(records)
-            while position < end:
-                (length,) = struct.unpack_from('<Q', records, position + 1)
-                body = position + 9
-                if records[position] == 0x05:             # Message
-                    (channel_id,) = struct.unpack_from('<H', records, body)
-                    if channel_id in channels:
-                        schema, topic = channels[channel_id]
-                        # channel id (2), sequence (4), log time (8), publish time (8)
-                        yield schema, topic, records[body + 22:body + length]
-                position = body + length
+            records = _chunk_records(f, index, decompress, info.path)
+            by_topic = {}
+            for cid, offset in ours:
+                f.seek(offset + 9 + 2)          # opcode, length; channel id
+                (size,) = struct.unpack('<I', f.read(4))
+                pairs = np.frombuffer(f.read(size), dtype='<u8').reshape(-1, 2)
+                if pairs.size:
+                    by_topic[channels[cid]] = (records, pairs[:, 1])
+            if by_topic:
+                yield records, by_topic
+
+
+def _chunk_records(f, index, decompress, path) -> bytes:
+    """The (decompressed) records of the chunk ``index`` points at."""
+    f.seek(index.chunk_start_offset + 9)        # opcode (1) and record length (8)
+    chunk = f.read(index.chunk_length - 9)
+    (size,) = struct.unpack_from('<Q', chunk, 16)
+    (name_length,) = struct.unpack_from('<I', chunk, 28)
+    compression = chunk[32:32 + name_length].decode()
+    records = chunk[32 + name_length + 8:]      # records follow their u64 length
+    if compression == 'zstd':
+        return decompress.decompress(records, max_output_size=size)
+    if compression:
+        raise ValueError(f'{path}: chunk compression {compression!r} is not read')
+    return records
+
+
+def _distinct(sorted_t: np.ndarray) -> np.ndarray:
+    """The distinct values of a sorted array (np.unique without its sort)."""
+    if sorted_t.size == 0:
+        return sorted_t
+    return sorted_t[np.concatenate([[True], sorted_t[1:] != sorted_t[:-1]])]
 
 
 def _sorted(t: np.ndarray, values: np.ndarray):
