@@ -53,7 +53,7 @@ class _StillPropagator:
 
     def advance(self, t_end, t_out=()):
         self.t = float(t_end)
-        return np.array([self.states for _ in t_out]).reshape(len(t_out), -1, 6)
+        return np.array([self.states for _ in t_out]).reshape(len(t_out), len(self.states), 6)
 
     def apply_impulse(self, index, dv):
         self.states[index, 3:] += dv
@@ -262,9 +262,33 @@ def test_a_writable_propagator_parameter_changes_when_it_starts(remote):
     assert r.set('expected_subscribers', 0).successful
     r.spin_until(lambda: r.node.finished)
     assert r.node.samples_published == 11 and r.node.failure is None
-    # The burn limit reaches the stepper, which checks every burn received against it.
+
+
+def test_the_burn_limit_set_while_waiting_refuses_a_larger_burn(remote, ros_context):
+    """max_dv_m_s = 0.5 m/s set before the start: of a scheduled controller's two burns
+    (1 m/s at 2 min, 0.2 m/s at 5 min, from a guidance node in the same executor) the first
+    is rejected with the limit as its reason, the second flown."""
+    import json
+    burns = [{'sc': 'leo1', 'epoch_s': 120.0, 'dv_m_s': [1.0, 0.0, 0.0]},
+             {'sc': 'leo1', 'epoch_s': 300.0, 'dv_m_s': [0.2, 0.0, 0.0]}]
+    r = remote('propagator', autostart=False, controllers=['scheduled'])
     assert r.set('max_dv_m_s', 0.5).successful
-    assert r.node._stepper.max_dv_m_s == 0.5
+    controller = guidance.GuidanceNode(context=ros_context, parameter_overrides=[
+        Parameter('controller', value='scheduled'),
+        Parameter('controller_params', value=json.dumps({'burns': burns})),
+        Parameter('spacecraft', value=['ref', 'leo1']), Parameter('maneuverable', value=['leo1']),
+        Parameter('duration_s', value=600.0)])
+    r.executor.add_node(controller)
+    try:
+        r.spin_until(r.node.ready_to_start)
+        r.node.start()
+        r.spin_until(lambda: r.node.finished)
+        assert r.node.failure is None
+        assert [b.epoch_s for b in r.node.applied] == [300.0]
+        assert [b.epoch_s for b in r.node.rejected] == [120.0]
+        assert '0.5' in r.node.rejected[0].reason, r.node.rejected[0].reason
+    finally:
+        controller.destroy_node()
 
 
 def test_a_writable_markers_parameter_changes_what_is_published(remote, ros_context):
