@@ -26,7 +26,9 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 GRAPH_DAYS = 3.0
-BATCH = 30  # the node's default batch_steps
+BATCH = 120  # the node's default batch_steps
+#: Batch sizes whose cost per step is also measured (the node's old default was 30).
+OTHER_BATCHES = (30,)
 SURFACES = ('ocean', 'vegetation', 'snow')
 
 
@@ -55,6 +57,14 @@ def _processor_rates() -> dict:
             processor.process(t[start:start + BATCH],
                               {k: v[start:start + BATCH] for k, v in states.items()})
         best = min(best, time.perf_counter() - started)
+    per_step_by_batch = {BATCH: best / t.size}
+    for batch in OTHER_BATCHES:
+        processor_b = ScienceProcessor(ScienceConfig(surfaces=SURFACES))
+        started = time.perf_counter()
+        for start in range(0, t.size, batch):
+            processor_b.process(t[start:start + batch],
+                                {k: v[start:start + batch] for k, v in states.items()})
+        per_step_by_batch[batch] = (time.perf_counter() - started) / t.size
     single = ScienceProcessor(ScienceConfig(surfaces=SURFACES))
     count = 300
     started = time.perf_counter()
@@ -64,6 +74,8 @@ def _processor_rates() -> dict:
     return {'steps': int(t.size), 'batch_steps': BATCH, 'wall_s': round(best, 3),
             'steps_per_s': round(t.size / best), 'setup_s_reference_tables': round(setup_s, 3),
             'single_step_s': round(per_step_single, 6),
+            'per_step_s_by_batch_steps': {str(k): round(v, 7)
+                                          for k, v in sorted(per_step_by_batch.items())},
             'single_step_steps_per_s': round(1.0 / per_step_single),
             'summary_theta_in_band_deg': {sc: processor.summary()[sc]['theta_in_band_deg']
                                           for sc in ('leo1', 'leo2', 'leo3')}}

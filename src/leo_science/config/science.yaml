@@ -26,10 +26,10 @@
     surfaces: [ocean, vegetation, snow]
     # complete steps processed together at most; allowed range [1, inf); writable while the node
     # runs
-    batch_steps: 30
+    batch_steps: 120
     # period of the flush of a partial batch [s, wall clock]; allowed range (0, inf); writable
     # while the node runs
-    flush_period_s: 0.02
+    flush_period_s: 0.05
     # publish every n-th step (all steps enter the statistics); allowed range [1, inf); writable
     # while the node runs
     publish_every: 1
