@@ -7,7 +7,8 @@ The bags are ``scripts/leo sim --days D --out DIR`` of the default scenario
 (``sun-synchronous``, its controller ``chao``, science and recording on). They are made on
 the first run, when missing, and cached in ``runs/bench-cache/report/days<D>/`` (or under
 ``$LEO_BENCH_REPORT_CACHE``): the 365-day one takes several minutes (~8 min on a 2-core
-machine). A bag whose summary.json does not say ``finished`` is made again.
+machine). A bag whose summary.json does not say ``finished``, or that has no
+``/science/angles`` (recorded before the science records), is made again.
 
 Each measurement (best of :data:`REPEATS`) is one fresh interpreter (``python -c``) that
 imports the report module, calls ``write_report(bag, out)`` (the whole of ``leo report BAG
@@ -65,7 +66,10 @@ def bag_for(days: int) -> Path:
     run_dir = cache_dir() / f'days{days}'
     bag, summary = run_dir / 'run.mcap', run_dir / 'summary.json'
     try:
-        finished = json.loads(summary.read_text()).get('status') == 'finished'
+        document = json.loads(summary.read_text())
+        # A bag from before the science records (/science/angles, JointState) is stale.
+        finished = document.get('status') == 'finished' \
+            and '/science/angles' in document.get('message_counts', {})
     except (OSError, ValueError):
         finished = False
     if not (bag.is_file() and finished):
