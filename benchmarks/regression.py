@@ -24,6 +24,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 DAYS = 30.0
 REPEATS = 2
+#: Length of each checkout's warm-up run [days].
+WARM_UP_DAYS = 0.1
 
 
 def _commit(tree: Path) -> str:
@@ -31,12 +33,12 @@ def _commit(tree: Path) -> str:
                           capture_output=True, text=True, check=True).stdout.strip()
 
 
-def _one(tree: Path) -> dict:
+def _one(tree: Path, days: float = DAYS) -> dict:
     with tempfile.TemporaryDirectory(prefix='leo-bench-regression-') as tmp:
         out = Path(tmp) / 'run'
         began = time.perf_counter()
         subprocess.run([str(tree / 'scripts' / 'leo'), 'sim', '--scenario', 'sun-synchronous',
-                        '--days', f'{DAYS:g}', '--controller', 'none', '--out', str(out),
+                        '--days', f'{days:g}', '--controller', 'none', '--out', str(out),
                         '--no-progress'], cwd=tree, check=True, stdout=subprocess.DEVNULL,
                        stderr=subprocess.DEVNULL)
         total = time.perf_counter() - began
@@ -51,12 +53,25 @@ def run() -> dict:
         return {'skipped': 'set LEO_BENCH_BASELINE_DIR to a built checkout of the baseline'}
     base = Path(baseline_dir).resolve()
     runs = {'baseline': [], 'new': []}
+    for tree in (base, ROOT):     # warm-up: compiled kernels and caches as a user's next run
+        _one(tree, WARM_UP_DAYS)
     for _ in range(REPEATS):
         runs['baseline'].append(_one(base))
         runs['new'].append(_one(ROOT))
 
     def mean(side):
         return sum(r['run_wall_s'] for r in runs[side]) / len(runs[side])
+    counts = {side: sorted({r['messages'] for r in runs[side]}) for side in runs}
+    notes = ['Both sides simulate the same 30 days with the same science and record every '
+             'message their nodes publish; each side publishes what its version publishes.']
+    if counts['baseline'] != counts['new']:
+        notes.append(f"The message counts differ (baseline {counts['baseline']}, new "
+                     f"{counts['new']}): the versions publish the same quantities in different "
+                     f"messages (e.g. the SI science records, one JointState per step for the "
+                     f"three companions' angles instead of one Vector3Stamped each).")
+    notes.append(f'Each checkout ran a {WARM_UP_DAYS:g}-day warm-up first (numba and, where the '
+                 f'version has it, the science-table cache of leo_science.table_cache are warm, '
+                 f'as for a user\'s second run).')
     return {
         'work': f'scripts/leo sim --scenario sun-synchronous --days {DAYS:g} --controller none '
                 f'(propagation, science, recording), alternating baseline and new checkout '
@@ -66,4 +81,5 @@ def run() -> dict:
         'pair_ratios': [n['run_wall_s'] / b['run_wall_s']
                         for b, n in zip(runs['baseline'], runs['new'])],
         'goal_ratio_at_most': 1.10,
+        'notes': notes,
     }
