@@ -37,9 +37,19 @@ RUN_TIMEOUT_S = 240
 
 
 def _sim(out: Path, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([LEO, 'sim', '--scenario', 'sun-synchronous', '--days', DAYS,
+    # Output to a file, not a pipe nobody reads while the test waits (a full pipe would block
+    # the run).
+    out.mkdir(parents=True, exist_ok=True)
+    log = open(out.parent / f'{out.name}.log', 'wb')
+    proc = subprocess.Popen([LEO, 'sim', '--scenario', 'sun-synchronous', '--days', DAYS,
                              '--out', str(out), '--no-progress', *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=log, stderr=subprocess.STDOUT)
+    log.close()
+    return proc
+
+
+def _log(out: Path) -> str:
+    return (out.parent / f'{out.name}.log').read_text(errors='replace')
 
 
 @pytest.fixture(scope='module')
@@ -47,13 +57,18 @@ def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp('formations')
     with allocate_domain() as lease:       # a domain free now; the two runs share it
         domain = lease.domain_id
-    procs = {'a': _sim(root / 'a', '--namespace', NAMESPACES['a'], '--domain-id', str(domain)),
-             'b': _sim(root / 'b', '--namespace', NAMESPACES['b'], '--domain-id', str(domain),
+    # /formation_b (--processes, the slower start) first; /formation_a once b's recorder is
+    # writing, so that the two formations fly together whatever the machine's load.
+    procs = {'b': _sim(root / 'b', '--namespace', NAMESPACES['b'], '--domain-id', str(domain),
                        '--processes')}
     began = time.monotonic()
-    errors = {}
     running_together = False
     try:
+        while not (root / 'b' / 'run.mcap.tmp').exists() and procs['b'].poll() is None:
+            assert time.monotonic() - began < RUN_TIMEOUT_S, 'the --processes run never started'
+            time.sleep(0.02)
+        procs['a'] = _sim(root / 'a', '--namespace', NAMESPACES['a'], '--domain-id',
+                          str(domain))
         while any(p.poll() is None for p in procs.values()):
             # Both bags under way at once: the formations shared the domain at the same time.
             if all((root / k / 'run.mcap.tmp').exists() for k in procs):
@@ -61,17 +76,15 @@ def runs(tmp_path_factory):
             assert time.monotonic() - began < RUN_TIMEOUT_S, 'the namespaced runs hung'
             time.sleep(0.02)
         for key, proc in procs.items():
-            _out, err = proc.communicate()
-            errors[key] = err.decode()
-            assert proc.returncode == 0, errors[key]
+            assert proc.returncode == 0, _log(root / key)
     finally:
         for proc in procs.values():
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
     plain = _sim(root / 'plain')
-    _out, err = plain.communicate(timeout=RUN_TIMEOUT_S)
-    assert plain.returncode == 0, err.decode()
+    plain.wait(timeout=RUN_TIMEOUT_S)
+    assert plain.returncode == 0, _log(root / 'plain')
     return {'root': root, 'bags': {k: root / k / 'run.mcap' for k in ('a', 'b', 'plain')},
             'together': running_together}
 
