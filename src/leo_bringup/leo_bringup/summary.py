@@ -476,9 +476,12 @@ def _indexed_chunks(info, topics):
                 (size,) = struct.unpack('<I', f.read(4))
                 pairs = np.frombuffer(f.read(size), dtype='<u8').reshape(-1, 2)
                 if pairs.size:
-                    by_topic[channels[cid]] = (records, pairs[:, 1])
+                    by_topic.setdefault(channels[cid], []).append(pairs[:, 1])
             if by_topic:
-                yield records, by_topic
+                # A topic on several channels (another writer's bag): its offsets merged, in
+                # file order.
+                yield records, {topic: (records, np.sort(np.concatenate(parts)))
+                                for topic, parts in by_topic.items()}
 
 
 def _chunk_records(f, index, decompress, path) -> bytes:

@@ -11,6 +11,7 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
 from leo_bringup import summary
+from leo_dynamics.nodes.propagator import _OdometryCdr
 from leo_bringup.bag import BagWriter, QosSpec, bag_info
 
 EPOCH_S = 946684800
@@ -19,15 +20,9 @@ OTHER = '/formation/leo2/state'
 
 
 def _odometry(k: int, child: str) -> bytes:
-    msg = Odometry()
-    msg.header.stamp = Time(sec=EPOCH_S + 60 * k, nanosec=123 * k)
-    msg.header.frame_id = 'eci'
-    msg.child_frame_id = child
-    msg.pose.pose.position.x, msg.pose.pose.position.y = 7.0e6 + k, -3.0e5 * k
-    msg.pose.pose.position.z = 1.0 / (k + 1)
-    msg.pose.pose.orientation.w = 1.0
-    msg.twist.twist.linear.x, msg.twist.twist.linear.z = 7.5e3 - k * 1e-3, np.pi * k
-    return bytes(serialize_message(msg))
+    # As the propagator writes them (its CDR template, padding zeroed).
+    row = (7.0e6 + k, -3.0e5 * k, 1.0 / (k + 1), 7.5e3 - k * 1e-3, 0.0, np.pi * k)
+    return bytes(_OdometryCdr('eci', child).fill(EPOCH_S + 60 * k, 123 * k, row))
 
 
 def _bag(path, n=700, close=True, odd_child_every=0, odd_child='leo1-spare'):
@@ -64,11 +59,15 @@ def _expected(path, topic):
 
 
 @pytest.mark.parametrize('odd_child_every, odd_child', [(0, ''), (5, 'leo1-spare'), (5, 'leo9')])
-def test_odometry_blocks_equal_the_decoded_messages(tmp_path, odd_child_every, odd_child):
+def test_odometry_blocks_equal_the_decoded_messages(tmp_path, monkeypatch, odd_child_every,
+                                                    odd_child):
     # Exact equality: the columns are the messages' own float64 bytes.
     path = tmp_path / 'run.mcap'
     _bag(path, odd_child_every=odd_child_every, odd_child=odd_child)
     info = bag_info(path)
+    if not odd_child_every:
+        # One layout per topic: read as columns, never message by message.
+        monkeypatch.setattr(summary, '_odometry_rows', lambda _m: 1 / 0)
     got = {STATE: ([], []), OTHER: ([], [])}
     for topic, stamps, rows in summary._odometry_blocks(info, [STATE, OTHER]):
         got[topic][0].extend(stamps.tolist())
