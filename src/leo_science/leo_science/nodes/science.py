@@ -337,9 +337,8 @@ class ScienceNode(Node):
                                       _Decimated(self._trails, TRAIL_POINTS),
                                       target_rtn(r_ref[k], cfg.earth.radius, cfg.toa_altitude),
                                       reference=cfg.reference)
-            self._markers_pub.publish(serialized_marker_array(specs, stamp))
-            self._counts[self._markers_pub] += 1
-            self.published += 1
+            # (_publish: held back like every other message when a reader lags)
+            self._publish(self._markers_pub, serialized_marker_array(specs, stamp))
 
     def _on_timer(self) -> None:
         before = self.processed
