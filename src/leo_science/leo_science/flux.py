@@ -127,7 +127,7 @@ class _AlbedoTable:
         else:     # the same numbers every run: kept on disk (leo_science.table_cache)
             albedo_all = cached_values(type(self).__name__, (
                 *cache_parts, tuple(edges.tolist()), float(spacing), float(kappa_max)),
-                flux_at_nodes)
+                flux_at_nodes, shape=kappa_all.shape)
         self._splines = []
         start = 0
         for kappa in segments:

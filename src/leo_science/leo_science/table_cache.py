@@ -56,18 +56,25 @@ def cache_key(*parts) -> str:
     return digest.hexdigest()[:32]
 
 
-def cached_values(kind: str, parts: tuple, compute: Callable[[], np.ndarray]) -> np.ndarray:
+def cached_values(kind: str, parts: tuple, compute: Callable[[], np.ndarray],
+                  shape: tuple | None = None) -> np.ndarray:
     """``compute()`` (a float64 array), from the cache when an identical one was kept.
 
     ``kind`` names the file (``<kind>-<key>.npy``); ``parts`` is what the values depend on
-    besides the sources. The returned array is read-only.
+    besides the sources; ``shape``, when given, is the shape a kept array must have (another
+    is rebuilt). The returned array is read-only.
     """
     directory = cache_dir()
-    path = None if directory is None else directory / f'{kind}-{cache_key(kind, *parts)}.npy'
+    path = None
+    if directory is not None:
+        try:
+            path = directory / f'{kind}-{cache_key(kind, *parts)}.npy'
+        except OSError:
+            path = None  # the sources cannot be read (an install without them): no caching
     if path is not None:
         try:
             values = np.load(path, allow_pickle=False)
-            if values.dtype == np.float64:
+            if values.dtype == np.float64 and (shape is None or values.shape == shape):
                 values.flags.writeable = False
                 return values
         except (OSError, ValueError, EOFError):

@@ -2,7 +2,6 @@
 fresh computation gives, and never fails a run."""
 
 import dataclasses
-import os
 
 import numpy as np
 import pytest
@@ -76,13 +75,44 @@ def test_caching_off_or_unwritable_still_computes(tmp_path, monkeypatch):
     np.testing.assert_array_equal(flux.ReferenceFluxTable(model)(KAPPA), fresh)
 
 
-def test_ideal_array_tables_are_cached_too(cache):
+def test_ideal_array_tables_are_cached_too(cache, monkeypatch):
     model = SURFACES['ocean']
-    table = flux._AlbedoTable(lambda mu0: flux.ideal_array_flux(model, mu0, 'chebyshev', 3,
-                                                                 irradiance=1.0))
     flux.ideal_array_table.cache_clear()
-    cached = flux.ideal_array_table(model, 'chebyshev', 3)
+    cached = flux.ideal_array_table(model, 'chebyshev', 3)(KAPPA)      # computes and stores
     assert len(list(cache.glob('_AlbedoTable-*.npy'))) == 1
-    # Same nodes except the kinks the cached one breaks at; both within the tested 2e-5.
-    np.testing.assert_allclose(cached(KAPPA[:-20]), table(KAPPA[:-20]), rtol=2e-5)
-    assert os.path.getsize(next(cache.glob('_AlbedoTable-*.npy'))) > 0
+    # The same table built without the cache: bit for bit.
+    mu_i, _ = flux.quadrature_rule('chebyshev', 3)
+    fresh = flux._AlbedoTable(lambda mu0: flux.ideal_array_flux(model, mu0, 'chebyshev', 3,
+                                                                irradiance=1.0),
+                              breaks=tuple(np.arccos(mu_i)))(KAPPA)
+    np.testing.assert_array_equal(cached, fresh)
+    # A second build in a fresh process (the lru_cache emptied) reads the file.
+    flux.ideal_array_table.cache_clear()
+    with monkeypatch.context() as patch:
+        # (building only: beyond 89 deg the table calls the flux directly)
+        patch.setattr(flux, 'ideal_array_flux', lambda *a, **k: 1 / 0)
+        table = flux.ideal_array_table(model, 'chebyshev', 3)
+    np.testing.assert_array_equal(table(KAPPA), fresh)
+    flux.ideal_array_table.cache_clear()
+
+
+def test_a_kept_array_of_another_shape_is_rebuilt(cache):
+    model = SURFACES['lambertian']
+    fresh = flux.ReferenceFluxTable(model, cache=False)(KAPPA)
+    flux.ReferenceFluxTable(model)
+    (path,) = cache.glob('ReferenceFluxTable-*.npy')
+    np.save(path, np.ones(7))
+    np.testing.assert_array_equal(flux.ReferenceFluxTable(model)(KAPPA), fresh)
+    assert np.load(path).shape != (7,)
+
+
+def test_unreadable_sources_turn_the_cache_off(cache, monkeypatch):
+    model = SURFACES['lambertian']
+    fresh = flux.ReferenceFluxTable(model, cache=False)(KAPPA)
+    table_cache._source_digest.cache_clear()
+    monkeypatch.setattr(table_cache, 'SOURCES', ('no_such_module.py',))
+    try:
+        np.testing.assert_array_equal(flux.ReferenceFluxTable(model)(KAPPA), fresh)
+        assert not cache.exists() or not list(cache.glob('*.npy'))
+    finally:
+        table_cache._source_digest.cache_clear()
