@@ -188,8 +188,9 @@ def run() -> dict:
         # no summary post-processing), closer to what the floor times.
         'ratio_run_to_floor': result.summary['wall_s'] / floor['wall_s'],
         'load_average_before_after': [list(load_before), list(os.getloadavg())],
-        'load_note': '2-core machine shared with another engineer\'s jobs (tests, fuzzing): '
-                     'graph and floor ran one after the other in this run',
+        'load_note': (f'{os.cpu_count()}-core machine, 1-minute load {load_before[0]:.2f} '
+                      f'before and {os.getloadavg()[0]:.2f} after (this benchmark itself keeps '
+                      f'one core busy); graph and floor ran one after the other in this run'),
         'goal_ratio_to_floor': 1.5, 'meets_ratio_goal': ratio <= 1.5,
         'goal_wall_s': 60.0, 'meets_wall_goal': graph_wall < 60.0,
         'executors': {'days': EXECUTOR_DAYS, 'events': events, 'single_threaded': single,

@@ -66,9 +66,9 @@ def run() -> dict:
              'message their nodes publish; each side publishes what its version publishes.']
     if counts['baseline'] != counts['new']:
         notes.append(f"The message counts differ (baseline {counts['baseline']}, new "
-                     f"{counts['new']}): the versions publish the same quantities in different "
-                     f"messages (e.g. the SI science records, one JointState per step for the "
-                     f"three companions' angles instead of one Vector3Stamped each).")
+                     f"{counts['new']}): the two versions publish their results in different "
+                     f"messages; compare the wall times as the cost of the same simulation, "
+                     f"not of the same transport work.")
     notes.append(f'Each checkout ran a {WARM_UP_DAYS:g}-day warm-up first (numba and, where the '
                  f'version has it, the science-table cache of leo_science.table_cache are warm, '
                  f'as for a user\'s second run).')
