@@ -44,27 +44,38 @@ def _table4_states(t_s):
 def _processor_rates() -> dict:
     from leo_science.processor import ScienceConfig, ScienceProcessor
 
+    from leo_science import flux
     t = np.arange(0.0, 30 * 86400.0, 60.0)
     states = _table4_states(t)
-    started = time.perf_counter()
-    processor = ScienceProcessor(ScienceConfig(surfaces=SURFACES))
-    setup_s = time.perf_counter() - started
-    best = np.inf
+    # The reference tables' set-up, computed (the disk cache off) and read from the cache.
+    setup = {}
+    saved = os.environ.get('LEO_CACHE_DIR')
+    for label, cache in (('computed', ''), ('from_cache', saved)):
+        if cache is None:
+            os.environ.pop('LEO_CACHE_DIR', None)
+        else:
+            os.environ['LEO_CACHE_DIR'] = cache
+        flux.reference_table.cache_clear()
+        flux.ideal_array_table.cache_clear()
+        started = time.perf_counter()
+        ScienceProcessor(ScienceConfig(surfaces=SURFACES))
+        setup[label] = round(time.perf_counter() - started, 3)
+    per_step_by_batch = {}
+    for batch in (BATCH, *OTHER_BATCHES):      # best of 2 each, interleaved
+        per_step_by_batch[batch] = np.inf
     for _ in range(2):
-        processor = ScienceProcessor(ScienceConfig(surfaces=SURFACES))
-        started = time.perf_counter()
-        for start in range(0, t.size, BATCH):
-            processor.process(t[start:start + BATCH],
-                              {k: v[start:start + BATCH] for k, v in states.items()})
-        best = min(best, time.perf_counter() - started)
-    per_step_by_batch = {BATCH: best / t.size}
-    for batch in OTHER_BATCHES:
-        processor_b = ScienceProcessor(ScienceConfig(surfaces=SURFACES))
-        started = time.perf_counter()
-        for start in range(0, t.size, batch):
-            processor_b.process(t[start:start + batch],
-                                {k: v[start:start + batch] for k, v in states.items()})
-        per_step_by_batch[batch] = (time.perf_counter() - started) / t.size
+        for batch in per_step_by_batch:
+            processor = ScienceProcessor(ScienceConfig(surfaces=SURFACES))
+            started = time.perf_counter()
+            for start in range(0, t.size, batch):
+                processor.process(t[start:start + batch],
+                                  {k: v[start:start + batch] for k, v in states.items()})
+            per_step_by_batch[batch] = min(per_step_by_batch[batch],
+                                           (time.perf_counter() - started) / t.size)
+            if batch == BATCH:
+                kept = processor
+    processor = kept
+    best = per_step_by_batch[BATCH] * t.size
     single = ScienceProcessor(ScienceConfig(surfaces=SURFACES))
     count = 300
     started = time.perf_counter()
@@ -72,7 +83,7 @@ def _processor_rates() -> dict:
         single.process(t[k:k + 1], {name: v[k:k + 1] for name, v in states.items()})
     per_step_single = (time.perf_counter() - started) / count
     return {'steps': int(t.size), 'batch_steps': BATCH, 'wall_s': round(best, 3),
-            'steps_per_s': round(t.size / best), 'setup_s_reference_tables': round(setup_s, 3),
+            'steps_per_s': round(t.size / best), 'setup_s_reference_tables': setup,
             'single_step_s': round(per_step_single, 6),
             'per_step_s_by_batch_steps': {str(k): round(v, 7)
                                           for k, v in sorted(per_step_by_batch.items())},
