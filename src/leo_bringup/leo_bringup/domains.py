@@ -17,7 +17,7 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from leo_dynamics.validation import InputError
@@ -51,15 +51,15 @@ class DomainLease:
 
     domain_id: int
     _fd: int | None = None
-    _namespace_fd: int | None = None
+    #: The namespace's locks (its own, exclusive, then its ancestors', shared).
+    _namespace_fds: list = field(default_factory=list)
 
     def release(self) -> None:
-        for name in ('_namespace_fd', '_fd'):
-            fd = getattr(self, name)
+        for fd in [*self._namespace_fds, self._fd]:
             if fd is not None:
                 fcntl.flock(fd, fcntl.LOCK_UN)
                 os.close(fd)
-                setattr(self, name, None)
+        self._namespace_fds, self._fd = [], None
 
     def __enter__(self) -> 'DomainLease':
         return self
@@ -84,13 +84,35 @@ def _try_lock(domain_id: int, shared: bool = False, suffix: str = '') -> int | N
     return fd
 
 
+def _namespace_locks(domain_id: int, namespace: str) -> list | None:
+    """An exclusive lock on ``namespace`` and shared ones on each namespace above it
+    (``/a/b``: ``/a/b`` exclusive, ``/a`` shared), or None when another run holds a
+    conflicting one: one run per namespace, and none in a namespace nested in another's
+    (a recorder for ``/a`` would also record ``/a/b``'s topics)."""
+    parts = [p for p in namespace.split('/') if p]
+    held = []
+    wanted = [('/' + '/'.join(parts), False)] + [('/' + '/'.join(parts[:k]), True)
+                                                for k in range(len(parts) - 1, 0, -1)]
+    for name, shared in wanted:
+        fd = _try_lock(domain_id, shared=shared, suffix=name.replace('/', '-'))
+        if fd is None:
+            for other in held:
+                fcntl.flock(other, fcntl.LOCK_UN)
+                os.close(other)
+            return None
+        held.append(fd)
+    return held
+
+
 def allocate_domain(preferred: int | None = None, namespace: str = '') -> DomainLease:
     """Lease a free domain id (``preferred`` if given: it must then be free).
 
     With a ``namespace`` (``/formation_a``) a ``preferred`` domain may be shared by runs in
     other namespaces (formations in one domain, their topics apart): a shared lock on the
-    domain and an exclusive one on the domain and namespace; a run without a namespace
-    (which records every topic of its domain) still needs the domain to itself.
+    domain and an exclusive one on the domain and namespace (shared ones on the namespaces
+    above it, so that no run flies in a namespace nested in another's: ``/a`` and ``/a/b``
+    cannot share a domain, ``/a/b`` and ``/a/c`` can); a run without a namespace (which
+    records every topic of its domain) still needs the domain to itself.
 
     Raises
     ------
@@ -104,14 +126,16 @@ def allocate_domain(preferred: int | None = None, namespace: str = '') -> Domain
         check_domain_id('domain_id', preferred)
         if namespace:
             fd = _try_lock(preferred, shared=True)
-            ns_fd = None if fd is None else _try_lock(preferred,
-                                                      suffix=namespace.replace('/', '-'))
-            if fd is not None and ns_fd is None:
-                os.close(fd)
-                raise InputError('domain_id', f'domain {preferred} is in use by another run '
-                                              f'in namespace {namespace} on this host')
             if fd is not None:
-                return DomainLease(preferred, fd, ns_fd)
+                lease = DomainLease(preferred, fd)
+                fds = _namespace_locks(preferred, namespace)
+                if fds is None:
+                    lease.release()
+                    raise InputError('domain_id', f'domain {preferred} is in use by another '
+                                                  f'run in namespace {namespace}, or in one '
+                                                  f'above or below it, on this host')
+                lease._namespace_fds = fds
+                return lease
         else:
             fd = _try_lock(preferred)
         if fd is None:

@@ -142,6 +142,23 @@ def test_runs_in_different_namespaces_share_a_domain(tmp_path, monkeypatch):
             allocate_domain(150, '/fa')
 
 
+def test_nested_namespaces_do_not_share_a_domain(tmp_path, monkeypatch):
+    # A run's recorder takes every topic under its namespace: /a's would take /a/b's too.
+    monkeypatch.setenv('LEO_DOMAIN_LOCK_DIR', str(tmp_path))
+    with allocate_domain(151, '/a/b'):
+        with pytest.raises(InputError, match='above or below'):
+            allocate_domain(151, '/a')
+        with pytest.raises(InputError, match='above or below'):
+            allocate_domain(151, '/a/b/c')
+        with allocate_domain(151, '/a/c'), allocate_domain(151, '/b'):
+            pass                                  # siblings and strangers fly together
+    with allocate_domain(151, '/a'):
+        with pytest.raises(InputError, match='above or below'):
+            allocate_domain(151, '/a/b')
+    with allocate_domain(151, '/a/b'):            # everything was given back
+        pass
+
+
 def test_run_refuses_a_bad_namespace_before_starting(tmp_path):
     from leo_bringup.runner import run
     with pytest.raises(InputError) as err:
