@@ -474,12 +474,13 @@ def play(bag, *, rate: float = 1.0, topics: Sequence[str] | None = None,
     info = bag_info(bag)
     check_ros2_bag(info, info.path)
     names = {t.name: t for t in info.topics}
-    if CLOCK_TOPIC not in names:
+    clock_name = CLOCK_TOPIC
+    if clock_name not in names:
         # A namespaced run's sim time is /<ns>/clock (its nodes' /clock is remapped there):
         # played, or generated, on that name.
         from leo_dynamics.nodes import clock_topic
         from .namespaces import bag_namespace
-        CLOCK_TOPIC = clock_topic(bag_namespace(info.path, list(names)))  # noqa: N806
+        clock_name = clock_topic(bag_namespace(info.path, list(names)))
     selected = select_topics(list(names), topics=topics, regex=regex,
                              exclude_topics=exclude_topics, exclude_regex=exclude_regex)
     remaps = parse_remaps(remap)
@@ -489,18 +490,18 @@ def play(bag, *, rate: float = 1.0, topics: Sequence[str] | None = None,
                                       f'{", ".join(sorted(names))}')
     start_offset_s = in_range('start_offset_s', start_offset_s, 0.0, info.duration_s,
                               unit='s')
-    if CLOCK_TOPIC in (exclude_topics or ()) or (
-            exclude_regex is not None and re.fullmatch(exclude_regex, CLOCK_TOPIC)):
+    if clock_name in (exclude_topics or ()) or (
+            exclude_regex is not None and re.fullmatch(exclude_regex, clock_name)):
         clock_mode = 'off'
     elif clock_hz is not None:
         clock_mode = 'hz'
-    elif CLOCK_TOPIC in names:
+    elif clock_name in names:
         clock_mode = 'bag'
     else:
         clock_mode = 'message'
-    played_topics = [t for t in selected if t != CLOCK_TOPIC or clock_mode == 'bag']
-    if clock_mode == 'bag' and CLOCK_TOPIC not in played_topics:
-        played_topics.append(CLOCK_TOPIC)     # /clock whatever the selection
+    played_topics = [t for t in selected if t != clock_name or clock_mode == 'bag']
+    if clock_mode == 'bag' and clock_name not in played_topics:
+        played_topics.append(clock_name)     # /clock whatever the selection
     if not played_topics and clock_mode != 'hz':
         raise InputError('topics', 'the selection leaves no topic to play')
     span_s = info.duration_s - start_offset_s
@@ -537,7 +538,7 @@ def play(bag, *, rate: float = 1.0, topics: Sequence[str] | None = None,
             keyboard.start()
         publishers = {}
         for topic in played_topics:
-            if topic == CLOCK_TOPIC:
+            if topic == clock_name:
                 continue
             t = names[topic]
             publishers[topic] = node.create_publisher(
@@ -546,7 +547,7 @@ def play(bag, *, rate: float = 1.0, topics: Sequence[str] | None = None,
         clock_pub = None
         if clock_mode != 'off':
             from rosgraph_msgs.msg import Clock
-            clock_pub = node.create_publisher(Clock, remaps.get(CLOCK_TOPIC, CLOCK_TOPIC),
+            clock_pub = node.create_publisher(Clock, remaps.get(clock_name, clock_name),
                                               GRAPH_QOS)
         _wait_for_subscribers(list(publishers.values()) + ([clock_pub] if clock_pub else []),
                               wait_for_subscribers_s, stop)
@@ -562,7 +563,7 @@ def play(bag, *, rate: float = 1.0, topics: Sequence[str] | None = None,
         def send_clock(ns: int) -> None:
             _publish(clock_pub, clock_cdr(ns))
             state['clock'] = ns
-            report(CLOCK_TOPIC, ns, False)
+            report(clock_name, ns, False)
 
         def progress(force: bool = False) -> None:
             now = time.monotonic()
@@ -607,12 +608,12 @@ def play(bag, *, rate: float = 1.0, topics: Sequence[str] | None = None,
                 step = timeline.wait(log_ns, stop=stop, tick=tick)
                 if step is False:
                     return published
-                if channel.topic == CLOCK_TOPIC:
+                if channel.topic == clock_name:
                     _publish(clock_pub, message.data)
                     value = clock_ns_from_cdr(message.data)
                     state['clock'] = value if state['clock'] is None else max(state['clock'],
                                                                               value)
-                    report(CLOCK_TOPIC, value, True)
+                    report(clock_name, value, True)
                 else:
                     if clock_pub is not None and (state['clock'] is None
                                                   or state['clock'] < log_ns):
