@@ -126,7 +126,10 @@ def run() -> dict:
         'work': 'write_report(bag, out) (leo report BAG --out DIR: one pass over the bag, '
                 'five figures, HTML/Markdown/JSON) in a fresh interpreter per case, on '
                 f'leo sim bags of the default scenario for {" and ".join(map(str, DAYS))} days; '
-                f'"before" is report.py at {BEFORE_COMMIT} on the 30-day bag',
+                f'"before" is report.py at {BEFORE_COMMIT} on the 30-day bag; it looks for '
+                f'the science topics of its day (/science/<sc>/angles), which bags with the SI '
+                f'science records (/science/angles) lack, so it draws no science figure from '
+                f'them and does less work than "after": speedup_30d is a lower bound',
         'cases': cases,
         'speedup_30d': thirty['before']['wall_s'] / thirty['after']['wall_s'],
         'memory_ratio_30d': thirty['before']['peak_rss_mib'] / thirty['after']['peak_rss_mib'],
