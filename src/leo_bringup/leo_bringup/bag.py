@@ -311,7 +311,7 @@ _MESSAGE_FIXED = _MESSAGE.size - 9
 _MESSAGE_INDEX_HEAD = struct.Struct('<BQHI')
 
 
-def _U64_ARRAY(values):
+def _u64_array(values):
     """``values`` (ints) as little-endian uint64 (the array module's native order is the
     machine's; MCAP is little-endian)."""
     out = array.array('Q', values)
@@ -488,7 +488,7 @@ class BagWriter:
             # list itself, as little-endian uint64 (what mcap's MessageIndex.write emits
             # field by field, tested).
             offsets[channel_id] = position
-            pairs = _U64_ARRAY(flat).tobytes()
+            pairs = _u64_array(flat).tobytes()
             parts.append(_MESSAGE_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + len(pairs),
                                                     channel_id, len(pairs)))
             parts.append(pairs)

@@ -337,10 +337,10 @@ def test_message_index_records_are_what_mcap_writes(tmp_path):
     from mcap.data_stream import RecordBuilder
     from mcap.opcode import Opcode
     from mcap.records import MessageIndex
-    from leo_bringup.bag import _MESSAGE_INDEX_HEAD, _U64_ARRAY
+    from leo_bringup.bag import _MESSAGE_INDEX_HEAD, _u64_array
     flat = [EPOCH_NS, 0, EPOCH_NS + 7, 123, 2 ** 64 - 1, 2 ** 40]
     builder = RecordBuilder()
     MessageIndex(channel_id=3, records=list(zip(flat[0::2], flat[1::2]))).write(builder)
-    pairs = _U64_ARRAY(flat).tobytes()
+    pairs = _u64_array(flat).tobytes()
     assert _MESSAGE_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + len(pairs), 3, len(pairs)) + pairs \
         == builder.end()
