@@ -40,24 +40,29 @@ def test_an_unattributed_burn_is_refused_at_once_and_not_counted():
 
 @pytest.mark.slow
 def test_a_burn_from_an_unregistered_node_is_rejected_and_recorded(tmp_path, monkeypatch):
-    days = 0.2
+    # Two days (a few seconds of run): time for the rogue to match the run's subscribers and
+    # its burn to arrive while the run goes on.
+    days = 2.0
     epoch_s = days * 86400.0 - 60.0          # a valid burn, far enough ahead to arrive in time
     out = tmp_path / 'run'
     # A free domain for the run (it leases its own: released here just before it starts).
     with allocate_domain() as lease:
         domain_id = lease.domain_id
-    proc = subprocess.Popen(
-        [sys.executable, '-m', 'leo_bringup.cli', 'sim', '--scenario', str(SCENARIO_FILE),
-         '--days', str(days), '--controller', 'none', '--domain-id',
-         str(domain_id), '--out', str(out), '--no-progress'],
-        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     context = Context()
     for key, value in ros_environment(domain_id, True).items():
         monkeypatch.setenv(key, value)     # the rogue on the run's domain, this host only
+    rogue = proc = None
     try:
+        # The rogue is on the domain before the run starts, so that it is discovered while
+        # the graph sets itself up and its burn arrives early in the run however fast it is.
         rclpy.init(context=context, domain_id=domain_id)
         rogue = rclpy.create_node('rogue', context=context)
         pub = rogue.create_publisher(Vector3Stamped, maneuver_topic('leo1'), GRAPH_QOS)
+        proc = subprocess.Popen(
+            [sys.executable, '-m', 'leo_bringup.cli', 'sim', '--scenario', str(SCENARIO_FILE),
+             '--days', str(days), '--controller', 'none', '--domain-id',
+             str(domain_id), '--out', str(out), '--no-progress'],
+            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 120
         # The propagator and the recorder both subscribe to the burns.
         while pub.get_subscription_count() < 2:
@@ -70,8 +75,13 @@ def test_a_burn_from_an_unregistered_node_is_rejected_and_recorded(tmp_path, mon
         pub.publish(msg)
         _out, err = proc.communicate(timeout=300)
     finally:
+        # Destroyed here, not left to the garbage collector: a failed test's traceback keeps
+        # the node alive, and its publisher on the maneuver topic would make every later run
+        # that leases this domain in this process refuse its controller's burns.
+        if rogue is not None:
+            rogue.destroy_node()
         rclpy.shutdown(context=context)
-        if proc.poll() is None:
+        if proc is not None and proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, err
     summary = json.loads((out / 'summary.json').read_text())
