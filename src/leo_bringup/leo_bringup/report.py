@@ -67,6 +67,8 @@ from pathlib import Path
 import numpy as np
 
 from leo_dynamics.validation import InputError
+from leo_science import nodes as _science_topics
+from leo_science.records import FLUX_QUANTITIES, SUN_ZENITH_NAME, VIEW_QUANTITIES
 
 from .summary import to_jsonable
 
@@ -92,23 +94,26 @@ COLOURS = {'ref': 'k', 'leo1': 'tab:blue', 'leo2': 'tab:orange', 'leo3': 'tab:gr
 # A run's topics, under its namespace if it had one (leo sim --namespace: /<ns>/formation/..).
 _RELATIVE = re.compile(r'^(?:/.+)?/formation/([^/]+)/relative$')
 _STATE = re.compile(r'^(?:/.+)?/formation/([^/]+)/state$')
-#: The science node's records (sensor_msgs/JointState; leo_science.nodes, records).
-ANGLES_TOPIC = '/science/angles'
-FLUX_TOPIC = '/science/flux'
+#: The science node's records (sensor_msgs/JointState; leo_science.nodes, records), matched
+#: at the end of a topic name (a namespaced run's are under its namespace).
+ANGLES_TOPIC = '/' + _science_topics.ANGLES_TOPIC
+FLUX_TOPIC = '/' + _science_topics.FLUX_TOPIC
 _APPLIED = re.compile(r'^(?:/.+)?/formation/([^/]+)/maneuver_applied$')
 _HORIZON = re.compile(r'^(?:/.+)?/guidance/([^/]+)/horizon$')
-IN_BAND_TOPIC = '/science/in_band'
+IN_BAND_TOPIC = '/' + _science_topics.IN_BAND_TOPIC
 _ODOMETRY = 'nav_msgs/msg/Odometry'
 _VECTOR3 = 'geometry_msgs/msg/Vector3Stamped'
 _JOINT_STATE = 'sensor_msgs/msg/JointState'
 _DIAGNOSTICS = 'diagnostic_msgs/msg/DiagnosticArray'
-#: The three relative errors of a surface, as summary.json names them, and their names in
-#: a /science/flux record (``<surface>/<name>``, leo_science.records.FLUX_QUANTITIES).
-FLUX_ERRORS = ('formation', 'formation_exact_azimuth', 'ideal_array')
-FLUX_ERROR_NAMES = ('formation_error', 'placement_error', 'ideal_error')
-#: The three fluxes of a surface [W/m^2], and their names in a /science/flux record.
-FLUX_VALUES = ('reference', 'formation', 'ideal_array')
-FLUX_VALUE_NAMES = ('reference_w_m2', 'formation_w_m2', 'ideal_w_m2')
+#: The three fluxes of a surface [W/m^2] as summary.json names them (the estimates of
+#: leo_science.processor.ESTIMATES, ``reference`` for the exact flux), and their names in a
+#: /science/flux record (``<surface>/<name>``, leo_science.records.FLUX_QUANTITIES).
+FLUX_VALUES = tuple(estimate or 'reference' for _n, kind, estimate in FLUX_QUANTITIES
+                    if kind == 'flux')
+FLUX_VALUE_NAMES = tuple(name for name, kind, _e in FLUX_QUANTITIES if kind == 'flux')
+#: The three relative errors of a surface, likewise.
+FLUX_ERRORS = tuple(estimate for _n, kind, estimate in FLUX_QUANTITIES if kind == 'error')
+FLUX_ERROR_NAMES = tuple(name for name, kind, _e in FLUX_QUANTITIES if kind == 'error')
 
 
 def _utc(ns) -> str:
@@ -872,11 +877,12 @@ class _Collector:
         """A batch of /science/angles records [rad]: per companion (theta, phi, Sun
         zenith) in degrees, the report's unit."""
         column = {name: k for k, name in enumerate(names)}
-        sun = column.get('target/sun_zenith')
+        sun = column.get(SUN_ZENITH_NAME)
+        (zenith, _), (azimuth_name, _) = VIEW_QUANTITIES
         for name, k in column.items():
             sc, _, quantity = name.rpartition('/')
-            azimuth = column.get(f'{sc}/view_azimuth')
-            if quantity != 'view_zenith' or azimuth is None:
+            azimuth = column.get(f'{sc}/{azimuth_name}')
+            if quantity != zenith or azimuth is None:
                 continue
             sun_zenith = values[:, sun] if sun is not None else np.full(t.size, np.nan)
             self._angles(sc, t, np.degrees(np.column_stack([values[:, k], values[:, azimuth],
@@ -886,8 +892,8 @@ class _Collector:
         """A batch of /science/flux records: per surface its three fluxes [W/m^2] and
         relative errors, in the order of FLUX_VALUES and FLUX_ERRORS."""
         column = {name: k for k, name in enumerate(names)}
-        surfaces = [name[:-len('/reference_w_m2')] for name in names
-                    if name.endswith('/reference_w_m2')]
+        reference = '/' + FLUX_VALUE_NAMES[0]
+        surfaces = [name[:-len(reference)] for name in names if name.endswith(reference)]
         for surface in surfaces:
             try:
                 fluxes = [column[f'{surface}/{n}'] for n in FLUX_VALUE_NAMES]

@@ -288,9 +288,13 @@ def read_run_series(bag_path, scenario, step_s: float = GEOMETRY_STEP_S,
     from .namespaces import bag_namespace, in_namespace
     # A namespaced run's topics are under its namespace (leo sim --namespace).
     ns = bag_namespace(bag_path, [t.name for t in info.topics])
-    state_topics = {in_namespace(f'/formation/{sc}/state', ns): sc for sc in names}
-    angles_topic = in_namespace('/science/angles', ns)    # leo_science.nodes.ANGLES_TOPIC
-    in_band_topic = in_namespace('/science/in_band', ns)
+    from leo_dynamics.nodes import state_topic
+    from leo_science.nodes import ANGLES_TOPIC, IN_BAND_TOPIC
+    from leo_science.records import VIEW_QUANTITIES
+    state_topics = {in_namespace(state_topic(sc), ns): sc for sc in names}
+    angles_topic = in_namespace(ANGLES_TOPIC, ns)
+    in_band_topic = in_namespace(IN_BAND_TOPIC, ns)
+    zenith = VIEW_QUANTITIES[0][0]                              # '<sc>/view_zenith' [rad]
     kept = {sc: (array('q'), array('d')) for sc in names}
     last = {}
     angles = {sc: (array('q'), array('d')) for sc in scenario.maneuverable}
@@ -310,9 +314,9 @@ def read_run_series(bag_path, scenario, step_s: float = GEOMETRY_STEP_S,
         if topic == angles_topic:
             stamp, values = angle_reader.read(data)
             if angle_reader.names is not zenith_names:
-                zenith_names = angle_reader.names      # '<sc>/view_zenith' [rad]
-                zenith_columns = {sc: zenith_names.index(f'{sc}/view_zenith')
-                                  for sc in angles if f'{sc}/view_zenith' in zenith_names}
+                zenith_names = angle_reader.names
+                zenith_columns = {sc: zenith_names.index(f'{sc}/{zenith}')
+                                  for sc in angles if f'{sc}/{zenith}' in zenith_names}
             for sc, column in zenith_columns.items():
                 stamps, theta = angles[sc]
                 stamps.append(stamp)
@@ -366,17 +370,18 @@ def _raw_messages(info, topics):
             yield schema, channel.topic, message.data
         return
     from mcap.reader import make_reader
+    from .report import _MESSAGE_HEAD
     with open(info.path, 'rb') as f:
         summary = make_reader(f).get_summary()
     schemas = {ch.topic: summary.schemas.get(ch.schema_id) for ch in summary.channels.values()}
     for records, by_topic in _indexed_chunks(info, topics):
         # The chunk's messages of these topics in file order (the bag's log-time order).
-        merged = sorted((int(o), topic) for topic, (_r, offsets) in by_topic.items()
+        merged = sorted((int(o), topic) for topic, offsets in by_topic.items()
                         for o in offsets.tolist())
         for offset, topic in merged:
             (length,) = struct.unpack_from('<Q', records, offset + 1)
             # opcode (1), length (8), channel id (2), sequence (4), log and publish time (16)
-            yield schemas[topic], topic, records[offset + 31:offset + 9 + length]
+            yield schemas[topic], topic, records[offset + _MESSAGE_HEAD:offset + 9 + length]
 
 
 #: Odometry messages decoded together from a bag without indexes.
@@ -391,35 +396,15 @@ def _odometry_rows(messages: list) -> tuple[np.ndarray, np.ndarray]:
             np.array([row for _ns, row in decoded], dtype=np.float64).reshape(-1, 6))
 
 
-def _odometry_columns(buffer: np.ndarray, starts: np.ndarray, first: bytes):
-    """(stamps [ns], states (n, 6)) of the Odometry messages at ``starts`` in ``buffer``,
-    read as columns, when they share the layout of ``first`` (little-endian, the same frame
-    ids); None otherwise."""
-    if first[1] != 1:
-        return None
-    _order, _ns, offset = _cdr_stamp(first)
-    (length,) = struct.unpack_from('<I', first, _aligned(offset, 4))
-    position = _aligned(_aligned(offset, 4) + 4 + length, 8)
-    prefix = _gather(buffer, starts + 12, position - 12)
-    if not (np.all(_gather(buffer, starts + 1, 1) == 1) and np.all(prefix == prefix[0])):
-        return None
-    stamp = _gather(buffer, starts + 4, 8)
-    stamps = (stamp[:, :4].copy().view('<i4')[:, 0].astype(np.int64) * 1_000_000_000
-              + stamp[:, 4:].copy().view('<u4')[:, 0])
-    # pose: position (3), orientation (4), covariance (36); then twist.linear (3).
-    rows = np.concatenate([_gather(buffer, starts + position, 24).view('<f8'),
-                           _gather(buffer, starts + position + 8 * 43, 24).view('<f8')], axis=1)
-    return stamps, rows
-
-
 def _odometry_blocks(info, topics):
     """(topic, stamps [ns] (n,), states (n, 6) [m, m/s]) of the Odometry messages of
     ``topics``, each topic's in file order, a block per chunk (or per
     :data:`_BLOCK_MESSAGES` messages of a bag without indexes).
 
-    A complete bag is read through its chunks' message indexes: the stamps and states of a
-    topic's messages are gathered from the decompressed chunk as columns when the messages
-    share a length and a layout (no Python per message; :func:`_odometry_columns`).
+    A complete bag is read through its chunks' message indexes, and a chunk's messages of a
+    topic are decoded in place, as columns, by the report's decoder
+    (:func:`leo_bringup.report.decode_odometry`; no Python per message); a big-endian
+    writer's, one by one.
     """
     if not info.complete:
         pending: dict[str, list] = {}
@@ -433,29 +418,24 @@ def _odometry_blocks(info, topics):
             if block:
                 yield (topic, *_odometry_rows(block))
         return
-    for _records, by_topic in _indexed_chunks(info, topics):
-        for topic, (records, offsets) in by_topic.items():
-            buffer = np.frombuffer(records, dtype=np.uint8)
-            # Each Message record: opcode (1), length (8), channel id (2), sequence (4), log
-            # time (8), publish time (8), then the data.
-            lengths = _gather(buffer, offsets + 1, 8).view('<u8')[:, 0]
-            first = records[int(offsets[0]) + 31:int(offsets[0]) + 9 + int(lengths[0])]
-            columns = (_odometry_columns(buffer, offsets + 31, first)
-                       if np.all(lengths == lengths[0]) else None)
-            if columns is None:
-                columns = _odometry_rows([records[o + 31:o + 9 + n] for o, n in
-                                          zip(offsets.tolist(), lengths.tolist())])
-            yield (topic, *columns)
-
-
-def _gather(buffer: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
-    """The (n, width) bytes of ``buffer`` from each of ``starts`` (a fresh array)."""
-    return buffer[starts.astype(np.int64)[:, None] + np.arange(width)]
+    from .report import _MESSAGE_HEAD, _little_endian_cdr, decode_odometry
+    for records, by_topic in _indexed_chunks(info, topics):
+        buffer = np.frombuffer(records, dtype=np.uint8)
+        for topic, offsets in by_topic.items():
+            offsets = offsets.astype(np.int64)
+            if _little_endian_cdr(buffer, offsets):
+                yield (topic, *decode_odometry(buffer, offsets))
+                continue
+            messages = []
+            for offset in offsets.tolist():
+                (length,) = struct.unpack_from('<Q', records, offset + 1)
+                messages.append(records[offset + _MESSAGE_HEAD:offset + 9 + length])
+            yield (topic, *_odometry_rows(messages))
 
 
 def _indexed_chunks(info, topics):
     """Per chunk of a complete bag holding any of ``topics``: (its decompressed records,
-    {topic: (the records, offsets (n,) of the topic's Message records in them)}), from the
+    {topic: offsets (n,) of the topic's Message records in them, in file order}), from the
     chunk's MessageIndex records (no walk over the other topics' records)."""
     import zstandard
     from mcap.reader import make_reader
@@ -480,7 +460,7 @@ def _indexed_chunks(info, topics):
             if by_topic:
                 # A topic on several channels (another writer's bag): its offsets merged, in
                 # file order.
-                yield records, {topic: (records, np.sort(np.concatenate(parts)))
+                yield records, {topic: np.sort(np.concatenate(parts))
                                 for topic, parts in by_topic.items()}
 
 

@@ -65,9 +65,8 @@ def test_odometry_blocks_equal_the_decoded_messages(tmp_path, monkeypatch, odd_c
     path = tmp_path / 'run.mcap'
     _bag(path, odd_child_every=odd_child_every, odd_child=odd_child)
     info = bag_info(path)
-    if not odd_child_every:
-        # One layout per topic: read as columns, never message by message.
-        monkeypatch.setattr(summary, '_odometry_rows', lambda _m: 1 / 0)
+    # Read as columns (each record's own frame-id lengths), never message by message.
+    monkeypatch.setattr(summary, '_odometry_rows', lambda _m: 1 / 0)
     got = {STATE: ([], []), OTHER: ([], [])}
     for topic, stamps, rows in summary._odometry_blocks(info, [STATE, OTHER]):
         got[topic][0].extend(stamps.tolist())
