@@ -17,7 +17,8 @@ from leo_dynamics.frames import relative_state_rtn
 from leo_dynamics.nodes import GRAPH_QOS, relative_topic, set_stamp, state_topic
 from leo_science.geometry import TOP_OF_ATMOSPHERE_ALTITUDE, view_geometry
 
-from leo_science.markers import Trails, formation_markers, orbit_period_s, target_rtn
+from leo_science.markers import (DecimatedTrails, Trails, formation_markers, orbit_period_s,
+                                 target_rtn)
 from leo_bringup.markers_node import MarkersNode
 from leo_science.nodes.markers import MARKERS_FRAME, MARKERS_TOPIC, to_marker_array
 
@@ -53,6 +54,17 @@ def test_trails_keep_exactly_the_last_window():
     # Stamps 840..1140 s: the six samples within 300 s of the newest, oldest first.
     np.testing.assert_array_equal(trails.points('leo1')[:, 0], np.arange(14, 20))
     assert trails.points('leo2').shape == (0, 3)
+
+
+def test_decimated_trails_keep_the_newest_point_and_at_most_the_limit():
+    trails = Trails()
+    for k in range(110):                      # an orbit of 60 s steps
+        trails.add('leo1', 60.0 * k, (float(k), 0.0, 0.0))
+    drawn = DecimatedTrails(trails, 60).points('leo1')[:, 0]
+    # Every 2nd point counted back from the newest: 109, 107, ..., 1 (55 points).
+    assert drawn.tolist() == list(range(1, 110, 2))
+    assert DecimatedTrails(trails, 200).points('leo1').shape == (110, 3)   # nothing dropped
+    assert DecimatedTrails(trails, 60).points('leo2').shape == (0, 3)
 
 
 def test_formation_markers_place_spheres_trails_and_lines_of_sight():

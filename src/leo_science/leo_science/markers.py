@@ -99,6 +99,19 @@ class Trails:
         return np.array([p for _t, p in window])
 
 
+class DecimatedTrails:
+    """A view of :class:`Trails` giving at most ``limit`` points per trail: every n-th point
+    counted back from the newest (which is always kept), n the smallest that fits."""
+
+    def __init__(self, trails: Trails, limit: int):
+        self.trails, self.limit = trails, int(limit)
+
+    def points(self, sc: str) -> np.ndarray:
+        all_points = self.trails.points(sc)
+        step = -(-len(all_points) // self.limit) if len(all_points) > self.limit else 1
+        return all_points[::-1][::step][::-1]
+
+
 def formation_markers(positions: Mapping[str, np.ndarray], trails: Trails | None = None,
                       target_m=None, *, sphere_m: float = 200.0, line_m: float = 20.0,
                       label_m: float = 400.0, reference: str = 'ref') -> list[MarkerSpec]:

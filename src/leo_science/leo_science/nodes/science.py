@@ -46,7 +46,8 @@ from leo_dynamics.reference import PAPER_EPOCH
 
 from ..brdf import DEFAULT_SURFACES, SURFACES
 from ..geometry import DEFAULT_LATITUDE_BAND_DEG
-from ..markers import Trails, formation_markers, orbit_period_s, positions_rtn, target_rtn
+from ..markers import (DecimatedTrails, Trails, formation_markers, orbit_period_s,
+                       positions_rtn, target_rtn)
 from ..processor import ScienceConfig, ScienceProcessor
 from ..quadrature import RULES
 from ..records import (TARGET_NAMES, angle_names, angle_values, flux_names, flux_values,
@@ -134,20 +135,7 @@ def _with_sim_time(overrides, cli_args=None):
     return overrides
 
 
-class _Decimated:
-    """A view of :class:`~leo_science.markers.Trails` drawing at most ``points`` per trail
-    (every n-th point, the newest always kept)."""
-
-    def __init__(self, trails: Trails, points: int):
-        self.trails, self.limit = trails, points
-
-    def points(self, sc: str) -> np.ndarray:
-        all_points = self.trails.points(sc)
-        step = -(-len(all_points) // self.limit) if len(all_points) > self.limit else 1
-        return all_points[::-1][::step][::-1]
-
-
-def _context_args(_context) -> list[str]:
+def _process_args() -> list[str]:
     """The process's command line (what rclpy.init parses when given no arguments)."""
     import sys
     return list(sys.argv)
@@ -170,7 +158,7 @@ class ScienceNode(Node):
                  node_name: str = 'science', **node_kwargs):
         node_kwargs['parameter_overrides'] = _with_sim_time(
             node_kwargs.get('parameter_overrides'),
-            node_kwargs.get('cli_args') or _context_args(node_kwargs.get('context')))
+            node_kwargs.get('cli_args') or _process_args())
         super().__init__(node_name, **node_kwargs)
         p = declare(self, PARAMETERS, self._on_parameters)
         self.settings = NodeSettings(int(p['batch_steps']), float(p['flush_period_s']),
@@ -334,7 +322,7 @@ class ScienceNode(Node):
             if (first_step + k) % every:
                 continue
             specs = formation_markers({sc: relative[sc][k] for sc in cfg.companions},
-                                      _Decimated(self._trails, TRAIL_POINTS),
+                                      DecimatedTrails(self._trails, TRAIL_POINTS),
                                       target_rtn(r_ref[k], cfg.earth.radius, cfg.toa_altitude),
                                       reference=cfg.reference)
             # (_publish: held back like every other message when a reader lags)
