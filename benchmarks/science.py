@@ -47,19 +47,26 @@ def _processor_rates() -> dict:
     from leo_science import flux
     t = np.arange(0.0, 30 * 86400.0, 60.0)
     states = _table4_states(t)
-    # The reference tables' set-up, computed (the disk cache off) and read from the cache.
+    # The tables' set-up in an empty cache directory (computed and stored), then again from
+    # the files that run stored: the same tables both times.
     setup = {}
     saved = os.environ.get('LEO_CACHE_DIR')
-    for label, cache in (('computed', ''), ('from_cache', saved)):
-        if cache is None:
-            os.environ.pop('LEO_CACHE_DIR', None)
-        else:
-            os.environ['LEO_CACHE_DIR'] = cache
-        flux.reference_table.cache_clear()
-        flux.ideal_array_table.cache_clear()
-        started = time.perf_counter()
-        ScienceProcessor(ScienceConfig(surfaces=SURFACES))
-        setup[label] = round(time.perf_counter() - started, 3)
+    with tempfile.TemporaryDirectory(prefix='leo-bench-tables-') as cache:
+        os.environ['LEO_CACHE_DIR'] = cache
+        try:
+            for label in ('computed', 'from_cache'):
+                flux.reference_table.cache_clear()
+                flux.ideal_array_table.cache_clear()
+                started = time.perf_counter()
+                ScienceProcessor(ScienceConfig(surfaces=SURFACES))
+                setup[label] = round(time.perf_counter() - started, 3)
+        finally:
+            if saved is None:
+                os.environ.pop('LEO_CACHE_DIR', None)
+            else:
+                os.environ['LEO_CACHE_DIR'] = saved
+            flux.reference_table.cache_clear()
+            flux.ideal_array_table.cache_clear()
     per_step_by_batch = {}
     for batch in (BATCH, *OTHER_BATCHES):      # best of 2 each, interleaved
         per_step_by_batch[batch] = np.inf
