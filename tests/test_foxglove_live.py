@@ -91,12 +91,13 @@ def test_a_port_in_use_is_one_line(tmp_path):
 
 @pytest.mark.slow
 def test_a_run_is_served_live(tmp_path):
-    """A two-day run with --foxglove: a client that connects while it runs is advertised
+    """A ten-day run with --foxglove: a client that connects while it runs is advertised
     the graph's topics with their ros2msg schemas and cdr encoding, and the messages it
-    subscribes to decode as those types (the relative states in ref/rtn). (Two days: the
-    bridge looks for new topics every 0.5 s, and a quarter day now runs in less than that.)"""
+    subscribes to decode as those types (the relative states in ref/rtn). (Ten days, about
+    ten seconds: the bridge looks for new topics every 0.5 s and then subscribes to them over
+    DDS, and a two-day run once ended before any relative state reached the client.)"""
     port = _free_port()
-    proc = subprocess.Popen([*LEO, 'sim', '--days', '2', '--out', str(tmp_path / 'run'),
+    proc = subprocess.Popen([*LEO, 'sim', '--days', '10', '--out', str(tmp_path / 'run'),
                              '--no-progress', '--foxglove', str(port)], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ))
