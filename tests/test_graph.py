@@ -222,16 +222,20 @@ def _state_stamps(bag, recover=False):
     return {sc: sorted(t) for sc, t in stamps.items()}
 
 
-def _assert_every_step_from_the_start(stamps, step_s=60.0):
-    """Every spacecraft's states at every output step from the epoch, none missing."""
+def _assert_every_step_from_the_start(stamps, step_s=60.0, cut=False):
+    """Every spacecraft's states at every output step from the epoch, none missing. With
+    ``cut`` (the finished chunks of a killed run) the last step may be cut short: a chunk
+    closes at a size, possibly between two spacecraft of one step (the file's order is log
+    time, then topic), so the counts may differ by one."""
     counts = {len(t) for t in stamps.values()}
-    assert set(stamps) == {'ref', 'leo1', 'leo2', 'leo3'} and len(counts) == 1, \
+    assert set(stamps) == {'ref', 'leo1', 'leo2', 'leo3'}
+    assert (max(counts) - min(counts) <= 1) if cut else len(counts) == 1, \
         {sc: len(t) for sc, t in stamps.items()}
-    n = counts.pop()
+    n = max(counts)
     expected = [EPOCH_NS + k * int(step_s * 1e9) for k in range(n)]
     for sc, t in stamps.items():
-        assert t == expected, sc
-    return n
+        assert t == expected[:len(t)], sc
+    return min(counts)
 
 
 @pytest.mark.slow
@@ -335,7 +339,7 @@ def test_hard_kill_leaves_recoverable_chunks(tmp_path):
     info = bag_info(tmp_bag)
     assert not info.complete and info.message_count > 1000
     assert info.message_count == _messages_in_finished_chunks(tmp_bag)
-    _assert_every_step_from_the_start(_state_stamps(tmp_bag, recover=True))
+    _assert_every_step_from_the_start(_state_stamps(tmp_bag, recover=True), cut=True)
     store = get_typestore(Stores.ROS2_JAZZY)
     for schema, _channel, message in read_messages(tmp_bag, recover=True):
         store.deserialize_cdr(message.data, schema.name)

@@ -8,6 +8,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    # Fast DDS profiles the nodes point FASTRTPS_DEFAULT_PROFILES_FILE at.
+    package_data={'leo_dynamics.nodes': ['fastdds_profiles.xml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

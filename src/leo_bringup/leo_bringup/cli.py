@@ -73,6 +73,9 @@ def main(argv=None) -> int:
     """Run the CLI; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    # Before any rclpy.init of this process (and inherited by the processes it starts).
+    from leo_dynamics.nodes import use_fastdds_profiles
+    use_fastdds_profiles()
     # Messages name the verb as typed: `leo bag play: ...`, not `leo bag: ...`.
     name = ' '.join(['leo', args.verb] + ([args.bag_verb] if getattr(args, 'bag_verb', None)
                                           else []))

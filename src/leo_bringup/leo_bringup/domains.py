@@ -154,6 +154,9 @@ def allocate_domain(preferred: int | None = None, namespace: str = '') -> Domain
 
 def ros_environment(domain_id: int, localhost_only: bool = True) -> dict[str, str]:
     """Environment variables that put a process on ``domain_id``, discovering peers on this
-    host only (``LOCALHOST``) or on the local subnet (``SUBNET``, ROS 2's default)."""
+    host only (``LOCALHOST``) or on the local subnet (``SUBNET``, ROS 2's default), with the
+    graph's Fast DDS profiles (:func:`leo_dynamics.nodes.fastdds_profiles_file`)."""
+    from leo_dynamics.nodes import FASTDDS_PROFILES_VARIABLE, fastdds_profiles_file
     return {'ROS_DOMAIN_ID': str(domain_id),
-            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST' if localhost_only else 'SUBNET'}
+            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST' if localhost_only else 'SUBNET',
+            FASTDDS_PROFILES_VARIABLE: fastdds_profiles_file()}

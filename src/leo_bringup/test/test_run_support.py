@@ -3,10 +3,13 @@
 import io
 import json
 import math
+import os
 
 import numpy as np
 import pytest
 
+from leo_dynamics.nodes import (FASTDDS_PROFILES_FILE, FASTDDS_PROFILES_VARIABLE,
+                                use_fastdds_profiles)
 from leo_dynamics.timescales import EpochClock
 from leo_dynamics.validation import InputError
 from leo_bringup.domains import DOMAIN_RANGE, allocate_domain, ros_environment
@@ -44,12 +47,22 @@ def test_domain_id_out_of_range_names_the_field():
         allocate_domain(300)
 
 
-def test_ros_environment():
+def test_ros_environment(monkeypatch):
+    monkeypatch.delenv(FASTDDS_PROFILES_VARIABLE, raising=False)
     assert ros_environment(7) == {'ROS_DOMAIN_ID': '7', 'ROS_AUTOMATIC_DISCOVERY_RANGE':
-                                  'LOCALHOST'}
-    assert ros_environment(7, localhost_only=False) == {'ROS_DOMAIN_ID': '7',
-                                                        'ROS_AUTOMATIC_DISCOVERY_RANGE':
-                                                        'SUBNET'}
+                                  'LOCALHOST',
+                                  'FASTRTPS_DEFAULT_PROFILES_FILE': FASTDDS_PROFILES_FILE}
+    assert ros_environment(7, localhost_only=False) == {
+        'ROS_DOMAIN_ID': '7', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET',
+        'FASTRTPS_DEFAULT_PROFILES_FILE': FASTDDS_PROFILES_FILE}
+    # A user's own Fast DDS profiles win, in this process and in the children.
+    monkeypatch.setenv(FASTDDS_PROFILES_VARIABLE, '/etc/my_profiles.xml')
+    assert ros_environment(7)[FASTDDS_PROFILES_VARIABLE] == '/etc/my_profiles.xml'
+    use_fastdds_profiles()
+    assert os.environ[FASTDDS_PROFILES_VARIABLE] == '/etc/my_profiles.xml'
+    monkeypatch.delenv(FASTDDS_PROFILES_VARIABLE)
+    use_fastdds_profiles()
+    assert os.environ[FASTDDS_PROFILES_VARIABLE] == FASTDDS_PROFILES_FILE
 
 
 def test_progress_line_shows_sim_wall_and_real_time_factor():

@@ -68,7 +68,7 @@
     followers: ['']
     # samples the propagator may run ahead of its slowest follower; allowed range [1, inf);
     # writable while the node runs
-    max_lead_steps: 240
+    max_lead_steps: 960
     # longest wait for those subscribers before the run fails [s, wall clock]; allowed range (0,
     # inf); writable while the node runs
     startup_timeout_s: 60.0

@@ -32,6 +32,7 @@ declarations, the status, the burns and the progress reports are defined once in
 
 from __future__ import annotations
 
+import os
 import struct
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -52,6 +53,27 @@ PROGRESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 #: Longest a writer is held back by a reader that does not take its samples before the
 #: publish fails [s] (a stopped node; a slow one only slows the writer down).
 HOLD_BACK_LIMIT_S = 60.0
+
+#: Fast DDS XML profiles of the graph's processes (discovery announcements, reliable
+#: heartbeats; the file says why each value): :func:`use_fastdds_profiles`.
+FASTDDS_PROFILES_FILE = os.path.join(os.path.dirname(__file__), 'fastdds_profiles.xml')
+#: The variable Fast DDS 2.x (Jazzy's) reads its default XML profiles file from.
+FASTDDS_PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+
+
+def fastdds_profiles_file() -> str:
+    """The Fast DDS profiles file of the graph's processes: the user's
+    ``FASTRTPS_DEFAULT_PROFILES_FILE`` when it is set (their profiles win), else
+    :data:`FASTDDS_PROFILES_FILE`."""
+    return os.environ.get(FASTDDS_PROFILES_VARIABLE) or FASTDDS_PROFILES_FILE
+
+
+def use_fastdds_profiles() -> None:
+    """Point this process's ``FASTRTPS_DEFAULT_PROFILES_FILE`` at
+    :func:`fastdds_profiles_file`. Fast DDS reads it once per process, when its first
+    participant is created: call this before ``rclpy.init``. Child processes are given it
+    in their environment (``leo_bringup.domains.ros_environment``)."""
+    os.environ[FASTDDS_PROFILES_VARIABLE] = fastdds_profiles_file()
 
 
 def raw_publish(publisher):
@@ -197,7 +219,6 @@ def spin_main(make_node, args=None, done=lambda node: False) -> None:
     interrupt, clean up (one copy for every node's entry point). A bad ROS argument or
     parameter ends it with one line on stderr and status 2 (the CLI's contract, no
     traceback); a node that ends with a ``failure`` (already logged) exits with status 1."""
-    import os
     import re
     import sys
 
@@ -214,6 +235,7 @@ def spin_main(make_node, args=None, done=lambda node: False) -> None:
         sys.stderr.write(f'{prog}: {text}\n')
         return SystemExit(2)
 
+    use_fastdds_profiles()
     try:
         rclpy.init(args=args)
     except _rclpy.RCLError as err:  # an unreadable --params-file, a malformed --ros-args

@@ -79,10 +79,11 @@ DEFAULT_MAX_DV_M_S = 50.0
 DEFAULT_CONTROLLER_TIMEOUT_S = 30.0
 #: Default number of output steps integrated per call when no controller holds it back.
 DEFAULT_BATCH_STEPS = 32
-#: Default lead over the slowest follower [samples]: 4 h at 60 s, a few thousand messages for
-#: the recorder to buffer (without it a --processes science node fell days behind, and the
-#: recorder buffered a third of a 30-day run).
-DEFAULT_MAX_LEAD_STEPS = 240
+#: Default lead over the slowest follower [samples]: 16 h at 60 s, about ten thousand
+#: messages (7 MB) for the recorder to buffer (without a bound a --processes science node fell
+#: days behind, and the recorder buffered a third of a 30-day run; with 240 the propagator
+#: waited on the followers' reports: 30 days took 12.6 s of stepping against 8.8 s).
+DEFAULT_MAX_LEAD_STEPS = 960
 #: Samples between two progress reports (each costs a message; the recorder's buffer holds
 #: about this many samples' messages more).
 PROGRESS_EVERY_SAMPLES = 64
