@@ -17,7 +17,8 @@ recording on, against the rclpy cost of moving the same messages the way the gra
   steady timer completes), as ``runner.py`` spins it. The ratio ``graph / floor`` is the
   cost of everything the graph does beyond moving messages (integration, science, writing
   MCAP, Python in the callbacks). Both share the 2 cores with whatever else runs: compare
-  them within one result only.
+  them within one result only. Graph and floor alternate ``REPEATS`` times; each figure is
+  the best of its runs (all are in the file).
 - ``executors``: the floor's rate for one simulated day under the EventsExecutor and under
   the SingleThreadedExecutor (the reason the runner uses the former).
 """
@@ -160,37 +161,51 @@ def _floor(bag: Path, days_fraction: float, executor_kind: str) -> dict:
             'deliveries_per_s': total / wall, 'work': work}
 
 
+#: Graph and floor are timed alternately this many times each; the best of each is kept
+#: (the shared machine's noise only ever adds time).
+REPEATS = 2
+
+
 def run() -> dict:
     from leo_bringup.bag import bag_info
     from leo_bringup.runner import run as run_graph
-    out = Path(tempfile.mkdtemp(prefix='leo-bench-graph-'))
     load_before = os.getloadavg()
-    wall0 = time.perf_counter()
-    result = run_graph('sun-synchronous', days=DAYS, controller='none', out_dir=out)
-    graph_wall = time.perf_counter() - wall0
-    info = bag_info(result.bag_path)
-    floor = _floor(result.bag_path, 1.0, 'events')
-    events = _floor(result.bag_path, EXECUTOR_DAYS / DAYS, 'events')
-    single = _floor(result.bag_path, EXECUTOR_DAYS / DAYS, 'single')
-    size = result.bag_path.stat().st_size
-    for path in out.iterdir():
-        path.unlink()
-    os.rmdir(out)
+    graph_walls, run_walls, floors = [], [], []
+    for _ in range(REPEATS):
+        out = Path(tempfile.mkdtemp(prefix='leo-bench-graph-'))
+        wall0 = time.perf_counter()
+        result = run_graph('sun-synchronous', days=DAYS, controller='none', out_dir=out)
+        graph_walls.append(time.perf_counter() - wall0)
+        run_walls.append(result.summary['wall_s'])
+        info = bag_info(result.bag_path)
+        floors.append(_floor(result.bag_path, 1.0, 'events'))
+        size = result.bag_path.stat().st_size
+        if len(floors) == REPEATS:
+            events = _floor(result.bag_path, EXECUTOR_DAYS / DAYS, 'events')
+            single = _floor(result.bag_path, EXECUTOR_DAYS / DAYS, 'single')
+        for path in out.iterdir():
+            path.unlink()
+        os.rmdir(out)
+    graph_wall, run_wall = min(graph_walls), min(run_walls)
+    floor = min(floors, key=lambda f: f['wall_s'])
     ratio = graph_wall / floor['wall_s']
     return {
         'scenario': 'sun-synchronous', 'days': DAYS, 'spacecraft': 4, 'output_step_s': 60.0,
         'controller': result.summary['controller'], 'science': bool(result.summary['science']),
-        'graph_wall_s': graph_wall, 'graph_run_wall_s': result.summary['wall_s'],
+        'repeats': REPEATS, 'graph_wall_s': graph_wall, 'graph_run_wall_s': run_wall,
+        'graph_walls_s': graph_walls, 'graph_run_walls_s': run_walls,
+        'floor_walls_s': [f['wall_s'] for f in floors],
         'messages': info.message_count, 'bag_bytes': size,
         'real_time_factor': DAYS * 86400.0 / graph_wall,
         'floor': floor, 'ratio_to_floor': ratio,
         # The summary's wall_s: from the nodes' creation to the drained graph (no imports,
         # no summary post-processing), closer to what the floor times.
-        'ratio_run_to_floor': result.summary['wall_s'] / floor['wall_s'],
+        'ratio_run_to_floor': run_wall / floor['wall_s'],
         'load_average_before_after': [list(load_before), list(os.getloadavg())],
         'load_note': (f'{os.cpu_count()}-core machine, 1-minute load {load_before[0]:.2f} '
                       f'before and {os.getloadavg()[0]:.2f} after (this benchmark itself keeps '
-                      f'one core busy); graph and floor ran one after the other in this run'),
+                      f'one core busy); graph and floor ran alternately, {REPEATS} times '
+                      f'each, in this run'),
         'goal_ratio_to_floor': 1.5, 'meets_ratio_goal': ratio <= 1.5,
         'goal_wall_s': 60.0, 'meets_wall_goal': graph_wall < 60.0,
         'executors': {'days': EXECUTOR_DAYS, 'events': events, 'single_threaded': single,

@@ -5,7 +5,8 @@ not depend on how the states were made):
 
 - ``processor``: :class:`leo_science.processor.ScienceProcessor` over 30 days of 60 s steps
   (43 200 steps, 3 companions, the shipped scenarios' surfaces ocean, vegetation, snow), in
-  batches of 30 steps as the node runs it by default, and one step at a time.
+  batches of the node's default ``batch_steps`` (and of 30 and 120, its earlier defaults),
+  and one step at a time.
 - ``node``: the science node alone on one in-process EventsExecutor, fed one day of
   Odometry states by a publisher node; wall time until every step is processed and published,
   against the same publisher feeding a raw subscriber that does nothing (the rclpy floor of
@@ -26,9 +27,9 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 GRAPH_DAYS = 3.0
-BATCH = 120  # the node's default batch_steps
-#: Batch sizes whose cost per step is also measured (the node's old default was 30).
-OTHER_BATCHES = (30,)
+#: Batch sizes whose cost per step is also measured beside the node's default (its earlier
+#: defaults).
+OTHER_BATCHES = (30, 120)
 SURFACES = ('ocean', 'vegetation', 'snow')
 
 
@@ -67,8 +68,10 @@ def _processor_rates() -> dict:
                 os.environ['LEO_CACHE_DIR'] = saved
             flux.reference_table.cache_clear()
             flux.ideal_array_table.cache_clear()
+    from leo_science.nodes.science import PARAMETERS as SCIENCE_PARAMETERS
+    default_batch = SCIENCE_PARAMETERS.defaults()['batch_steps']      # the node's default
     per_step_by_batch = {}
-    for batch in (BATCH, *OTHER_BATCHES):      # best of 2 each, interleaved
+    for batch in (default_batch, *OTHER_BATCHES):      # best of 2 each, interleaved
         per_step_by_batch[batch] = np.inf
     for _ in range(2):
         for batch in per_step_by_batch:
@@ -79,17 +82,17 @@ def _processor_rates() -> dict:
                                   {k: v[start:start + batch] for k, v in states.items()})
             per_step_by_batch[batch] = min(per_step_by_batch[batch],
                                            (time.perf_counter() - started) / t.size)
-            if batch == BATCH:
+            if batch == default_batch:
                 kept = processor
     processor = kept
-    best = per_step_by_batch[BATCH] * t.size
+    best = per_step_by_batch[default_batch] * t.size
     single = ScienceProcessor(ScienceConfig(surfaces=SURFACES))
     count = 300
     started = time.perf_counter()
     for k in range(count):
         single.process(t[k:k + 1], {name: v[k:k + 1] for name, v in states.items()})
     per_step_single = (time.perf_counter() - started) / count
-    return {'steps': int(t.size), 'batch_steps': BATCH, 'wall_s': round(best, 3),
+    return {'steps': int(t.size), 'batch_steps': default_batch, 'wall_s': round(best, 3),
             'steps_per_s': round(t.size / best), 'setup_s_reference_tables': setup,
             'single_step_s': round(per_step_single, 6),
             'per_step_s_by_batch_steps': {str(k): round(v, 7)

@@ -26,7 +26,7 @@
     surfaces: [ocean, vegetation, snow]
     # complete steps processed together at most; allowed range [1, inf); writable while the node
     # runs
-    batch_steps: 120
+    batch_steps: 480
     # period of the flush of a partial batch [s, wall clock]; allowed range (0, inf); writable
     # while the node runs
     flush_period_s: 0.05

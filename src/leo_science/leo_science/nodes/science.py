@@ -81,7 +81,7 @@ PARAMETERS = ParameterTable(
           'top of the atmosphere, where the target sits', 'km', '[0, 1000]'),
     Param('quadrature', 'gauss-legendre', "the ideal array's rule", choices=tuple(RULES)),
     Param('surfaces', list(DEFAULT_SURFACES), 'surfaces scored', choices=tuple(SURFACES)),
-    Param('batch_steps', 120, 'complete steps processed together at most', '', '[1, inf)',
+    Param('batch_steps', 480, 'complete steps processed together at most', '', '[1, inf)',
           read_only=False),
     Param('flush_period_s', 0.05, 'period of the flush of a partial batch', 's, wall clock',
           '(0, inf)', read_only=False),
