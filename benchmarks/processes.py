@@ -9,8 +9,9 @@ the same run.
 Each: the wall time of the call, summary.json's ``wall_s``, the bag's message count (the
 two must be equal: nothing lost) and the CPU time of this process and its children
 (``resource.getrusage``), which says how much work crossing processes adds. ``ratio`` =
-processes wall / one-process wall (goal: at most 1.3). The machine is shared: load
-averages before and after.
+processes wall / one-process wall (goal: at most 1.3). The two alternate ``REPEATS`` times;
+each side's figures are its fastest run's (every wall time is in the file). The machine is
+shared: load averages before and after.
 """
 
 from __future__ import annotations
@@ -44,15 +45,26 @@ def _one(processes: bool, out_dir: str) -> dict:
             'load_average_after_1_5_15': [round(x, 2) for x in os.getloadavg()]}
 
 
+#: One process and several are timed alternately this many times each; the best of each
+#: is kept (the shared machine's noise only ever adds time).
+REPEATS = 2
+
+
 def run() -> dict:
+    ones, manys = [], []
     with tempfile.TemporaryDirectory(prefix='leo-bench-processes-') as tmp:
-        one = _one(False, os.path.join(tmp, 'one'))
-        many = _one(True, os.path.join(tmp, 'processes'))
+        for k in range(REPEATS):
+            ones.append(_one(False, os.path.join(tmp, f'one{k}')))
+            manys.append(_one(True, os.path.join(tmp, f'processes{k}')))
+    one = min(ones, key=lambda r: r['wall_s'])
+    many = min(manys, key=lambda r: r['wall_s'])
     return {
         'scenario': 'sun-synchronous', 'controller': 'none', 'days': DAYS,
-        'one_process': one, 'processes': many,
+        'repeats': REPEATS, 'one_process': one, 'processes': many,
+        'one_process_walls_s': [r['wall_s'] for r in ones],
+        'processes_walls_s': [r['wall_s'] for r in manys],
         'ratio': many['wall_s'] / one['wall_s'], 'goal_ratio': 1.3,
         'cpu_ratio': many['cpu_s'] / one['cpu_s'],
-        'same_messages': one['messages'] == many['messages'],
+        'same_messages': all(r['messages'] == one['messages'] for r in ones + manys),
         'cpu_count': os.cpu_count(),
     }
