@@ -56,7 +56,21 @@ def _clean_env(domain_id: int) -> dict:
            'ROS_DOMAIN_ID': str(domain_id), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     if 'NUMBA_CACHE_DIR' in os.environ:  # only the compile cache: the first compile is slow
         env['NUMBA_CACHE_DIR'] = os.environ['NUMBA_CACHE_DIR']
+    # A node that does not end is sent SIGABRT (_communicate): Python then prints every
+    # thread's stack, which the failure shows.
+    env['PYTHONFAULTHANDLER'] = '1'
     return env
+
+
+def _communicate(proc: subprocess.Popen, what: str) -> tuple[str, str]:
+    """``proc.communicate`` within :data:`START_S`; a process still running then is a hang:
+    SIGABRT for its threads' stacks (PYTHONFAULTHANDLER), and the test fails with them."""
+    try:
+        return proc.communicate(timeout=START_S)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGABRT)
+        _out, err = proc.communicate(timeout=START_S)
+        pytest.fail(f'{what} did not end within {START_S:g} s; its threads:\n{err[-6000:]}')
 
 
 def _start(package: str, node: str, domain_id: int, *ros_args: str) -> subprocess.Popen:
@@ -238,7 +252,8 @@ def test_the_graph_from_the_installed_executables_and_their_parameter_files():
             for p in others:
                 if p.poll() is None:
                     os.killpg(p.pid, signal.SIGINT)
-            ends = [p.communicate(timeout=START_S) for p in others]
+            ends = [_communicate(p, f'{name} after SIGINT')
+                    for p, name in zip(others, ('guidance', 'science'), strict=True)]
     for p, (_out, err) in zip(others, ends, strict=True):
         assert p.returncode in (0, 130), err
         assert 'Traceback' not in err

@@ -40,9 +40,10 @@ def test_an_unattributed_burn_is_refused_at_once_and_not_counted():
 
 @pytest.mark.slow
 def test_a_burn_from_an_unregistered_node_is_rejected_and_recorded(tmp_path, monkeypatch):
-    # Two days (a few seconds of run): time for the rogue to match the run's subscribers and
-    # its burn to arrive while the run goes on.
-    days = 2.0
+    # Ten days (about five seconds of run; two days took 1.1 s, which once ended before the
+    # rogue had matched): time for the rogue to match the run's subscribers and its burn to
+    # arrive while the run goes on.
+    days = 10.0
     epoch_s = days * 86400.0 - 60.0          # a valid burn, far enough ahead to arrive in time
     out = tmp_path / 'run'
     # A free domain for the run (it leases its own: released here just before it starts).
