@@ -3,6 +3,7 @@ plain client (websocket-client), and the option's bad input."""
 
 import json
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -58,6 +59,18 @@ def _watch(port, proc, deadline):
                 by_id[len(by_id) + 1] = channel
                 ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
                     {'id': len(by_id), 'channelId': channel['id']}]}))
+            unknown = re.fullmatch(r'Unknown channel ID: (\d+)', op.get('message', ''))
+            if op['op'] == 'status' and unknown:
+                # foxglove-sdk 0.30's server can answer a subscription sent at once after a
+                # channel's advertisement with "Unknown channel ID" (in about half the runs
+                # of the replay test here; the bridge had advertised the channel): a moment
+                # later the same subscription is taken, so subscribe again, as a client would.
+                channel_id = int(unknown.group(1))
+                channel = next(c for c in by_id.values() if c['id'] == channel_id)
+                time.sleep(0.05)
+                by_id[len(by_id) + 1] = channel
+                ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+                    {'id': len(by_id), 'channelId': channel_id}]}))
         elif frame[0] == 0x01:
             sub_id = int.from_bytes(frame[1:5], 'little')
             messages.append((by_id[sub_id]['topic'], bytes(frame[13:])))
