@@ -62,8 +62,8 @@ def _watch(port, proc, deadline):
             unknown = re.fullmatch(r'Unknown channel ID: (\d+)', op.get('message', ''))
             if op['op'] == 'status' and unknown:
                 # foxglove-sdk 0.30's server can answer a subscription sent at once after a
-                # channel's advertisement with "Unknown channel ID" (in about half the runs
-                # of the replay test here; the bridge had advertised the channel): a moment
+                # channel's advertisement with "Unknown channel ID" (in a quarter to a half of
+                # the replay test's runs here; the bridge had advertised the channel): a moment
                 # later the same subscription is taken, so subscribe again, as a client would.
                 channel_id = int(unknown.group(1))
                 channel = next(c for c in by_id.values() if c['id'] == channel_id)

@@ -249,11 +249,14 @@ def test_the_graph_from_the_installed_executables_and_their_parameter_files():
             assert prop.returncode == 0, err
             assert all(p.poll() is None for p in others)
         finally:
-            for p in others:
+            # One after the other, as `leo sim --processes` stops its children: two
+            # participants torn down at the same moment can hang Fast DDS 2.14 (the guidance
+            # process once spun for half an hour; leo_dynamics.nodes.bounded_teardown).
+            ends = []
+            for p, name in zip(others, ('guidance', 'science'), strict=True):
                 if p.poll() is None:
                     os.killpg(p.pid, signal.SIGINT)
-            ends = [_communicate(p, f'{name} after SIGINT')
-                    for p, name in zip(others, ('guidance', 'science'), strict=True)]
+                ends.append(_communicate(p, f'{name} after SIGINT'))
     for p, (_out, err) in zip(others, ends, strict=True):
         assert p.returncode in (0, 130), err
         assert 'Traceback' not in err

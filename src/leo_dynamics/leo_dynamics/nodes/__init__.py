@@ -32,6 +32,7 @@ declarations, the status, the burns and the progress reports are defined once in
 
 from __future__ import annotations
 
+import contextlib
 import os
 import struct
 
@@ -214,6 +215,31 @@ def clock_cdr(ns: int) -> bytes:
     return b'\x00\x01\x00\x00' + struct.pack('<iI', *divmod(int(ns), 1_000_000_000))
 
 
+#: Longest a node process's DDS teardown may take before the process leaves without it [s].
+TEARDOWN_LIMIT_S = 20.0
+
+
+@contextlib.contextmanager
+def bounded_teardown(limit_s: float = TEARDOWN_LIMIT_S):
+    """Leave the process (status 1, every thread's stack on stderr) if the block is not done
+    within ``limit_s``.
+
+    Fast DDS 2.14 can hang while it destroys a participant: the destroying thread waits,
+    spinning and holding the GIL, in ``DomainParticipant::set_listener`` for a discovery
+    callback (a remote reader's removal) that is itself blocked on a lock. Seen once, when
+    two node processes were stopped at the same moment: the guidance process spun at 100 %
+    of a core for over half an hour. No Python thread can run then, so the watchdog is
+    faulthandler's, a C thread. Only for the end of a node's own process: it is the
+    process's one ``faulthandler.dump_traceback_later``.
+    """
+    import faulthandler
+    faulthandler.dump_traceback_later(limit_s, exit=True)
+    try:
+        yield
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+
+
 def spin_main(make_node, args=None, done=lambda node: False) -> None:
     """Body of a node's ``ros2 run``-style ``main``: init, spin until ``done(node)`` or an
     interrupt, clean up (one copy for every node's entry point). A bad ROS argument or
@@ -253,8 +279,9 @@ def spin_main(make_node, args=None, done=lambda node: False) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        with bounded_teardown():
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
     if failed:
         raise SystemExit(1)
