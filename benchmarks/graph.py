@@ -192,7 +192,12 @@ def run() -> dict:
     return {
         'scenario': 'sun-synchronous', 'days': DAYS, 'spacecraft': 4, 'output_step_s': 60.0,
         'controller': result.summary['controller'], 'science': bool(result.summary['science']),
-        'repeats': REPEATS, 'graph_wall_s': graph_wall, 'graph_run_wall_s': run_wall,
+        'repeats': REPEATS,
+        'repeat_note': ('the runs share this process: a later graph run finds the modules the '
+                        'first one imported (the science processor, the controllers, scipy, '
+                        "numba's cache: about 0.65 s of a first run), so the best run is "
+                        'usually not the first'),
+        'graph_wall_s': graph_wall, 'graph_run_wall_s': run_wall,
         'graph_walls_s': graph_walls, 'graph_run_walls_s': run_walls,
         'floor_walls_s': [f['wall_s'] for f in floors],
         'messages': info.message_count, 'bag_bytes': size,
