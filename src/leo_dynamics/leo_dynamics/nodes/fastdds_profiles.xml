@@ -3,9 +3,10 @@
      use_fastdds_profiles() points FASTRTPS_DEFAULT_PROFILES_FILE here unless the user has
      set it. Only timings are changed; the transports, QoS policies and discovery range
      stay rmw_fastrtps's (ROS_AUTOMATIC_DISCOVERY_RANGE).
-     Measured on a 2-core machine with a multi-process run (one node per process): with
-     Fast DDS's defaults a 5-day run stalled four times for 2.5-3 s, and the start waited
-     about 3 s for discovery in three runs of four (benchmarks/results/processes.json). -->
+     Seen on a 2-core machine in multi-process runs (one node per process; docs/graph.md,
+     "Fast DDS timings"): with Fast DDS's defaults a 5-day run stalled four times for
+     2.5-3 s, and the start waited about 3 s for discovery in three runs of four. The
+     speed with these values: benchmarks/results/processes.json. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="leo_participant" is_default_profile="true">
     <rtps>
