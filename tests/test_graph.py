@@ -7,6 +7,7 @@ the paper's 7600 km reference, J2, 60 s output), shortened with ``days``.
 
 import contextlib
 import copy
+import json
 import math
 import os
 import random
@@ -511,3 +512,15 @@ def test_processes_30_days_finish_and_lose_nothing(tmp_path):
     one = run('sun-synchronous', days=30, controller='none', out_dir=tmp_path / 'one')
     assert many.summary['status'] == 'finished'
     assert many.summary['message_counts'] == one.summary['message_counts']
+    # Flow control bounds the recorder's reorder buffer: it holds the messages of at most
+    # max_lead_steps samples beyond the slowest follower, one propagator batch and one
+    # science batch (at the run's average messages per sample, +10 % for the samples that
+    # carry more: markers, flux). Without the lead a 30-day run buffered 197,427 messages.
+    from leo_dynamics.nodes.propagator import DEFAULT_BATCH_STEPS, DEFAULT_MAX_LEAD_STEPS
+    from leo_science.nodes.science import PARAMETERS as SCIENCE_PARAMETERS
+    stats = json.loads((tmp_path / 'processes' / '.graph' / 'recorder.json').read_text())
+    per_sample = many.summary['messages'] / (30 * 1440 + 1)
+    held = DEFAULT_MAX_LEAD_STEPS + DEFAULT_BATCH_STEPS + \
+        SCIENCE_PARAMETERS.defaults()['batch_steps']
+    assert stats['complete'] and stats['late'] == 0
+    assert stats['buffer_peak'] <= 1.1 * per_sample * held < 0.05 * many.summary['messages']

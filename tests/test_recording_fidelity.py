@@ -69,17 +69,20 @@ def test_two_runs_in_one_process_give_the_same_bag_bytes(bags):
 
 
 def test_the_reorder_buffer_stays_within_the_propagators_lead(bags):
-    # With --processes the propagator may run max_lead_steps (240) samples ahead of its
-    # slowest follower (flow control), plus one batch of its own (32) and one of the
-    # science node (30): the recorder buffers at most that many samples' messages (21 a
-    # sample here). Without the lead a 30-day run buffered 197,427 of 608,709 messages.
+    # With --processes the propagator may run max_lead_steps samples ahead of its slowest
+    # follower (flow control), plus one batch of its own and one of the science node: the
+    # recorder buffers at most that many samples' messages (21 a sample here). This run is
+    # shorter than that (the 30-day bound is tests/test_graph.py's); here: nothing late,
+    # nothing missing. Without the lead a 30-day run buffered 197,427 of 608,709 messages.
     import json
     from leo_dynamics.nodes.propagator import DEFAULT_BATCH_STEPS, DEFAULT_MAX_LEAD_STEPS
+    from leo_science.nodes.science import PARAMETERS as SCIENCE_PARAMETERS
     stats = json.loads((bags['processes'].parent / '.graph' / 'recorder.json').read_text())
     per_sample = 21
     assert stats['complete'] and stats['late'] == 0 and stats['missing'] == {}
-    assert stats['buffer_peak'] <= per_sample * (DEFAULT_MAX_LEAD_STEPS + DEFAULT_BATCH_STEPS
-                                                 + 30)
+    assert stats['buffer_peak'] <= per_sample * (
+        DEFAULT_MAX_LEAD_STEPS + DEFAULT_BATCH_STEPS
+        + SCIENCE_PARAMETERS.defaults()['batch_steps'])
 
 
 def test_a_processes_run_gives_the_same_messages_as_one_process(bags):
