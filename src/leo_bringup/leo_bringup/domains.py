@@ -55,10 +55,7 @@ class DomainLease:
     _namespace_fds: list = field(default_factory=list)
 
     def release(self) -> None:
-        for fd in [*self._namespace_fds, self._fd]:
-            if fd is not None:
-                fcntl.flock(fd, fcntl.LOCK_UN)
-                os.close(fd)
+        _unlock([*self._namespace_fds, self._fd])
         self._namespace_fds, self._fd = [], None
 
     def __enter__(self) -> 'DomainLease':
@@ -84,6 +81,14 @@ def _try_lock(domain_id: int, shared: bool = False, suffix: str = '') -> int | N
     return fd
 
 
+def _unlock(fds) -> None:
+    """Release and close the lock files ``fds`` (``None`` entries skipped)."""
+    for fd in fds:
+        if fd is not None:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+
+
 def _namespace_locks(domain_id: int, namespace: str) -> list | None:
     """An exclusive lock on ``namespace`` and shared ones on each namespace above it
     (``/a/b``: ``/a/b`` exclusive, ``/a`` shared), or None when another run holds a
@@ -96,9 +101,7 @@ def _namespace_locks(domain_id: int, namespace: str) -> list | None:
     for name, shared in wanted:
         fd = _try_lock(domain_id, shared=shared, suffix=name.replace('/', '-'))
         if fd is None:
-            for other in held:
-                fcntl.flock(other, fcntl.LOCK_UN)
-                os.close(other)
+            _unlock(held)
             return None
         held.append(fd)
     return held

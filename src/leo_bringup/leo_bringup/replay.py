@@ -34,16 +34,16 @@ import time
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
+from leo_dynamics.nodes.propagator import DEFAULT_MAX_LEAD_STEPS
 from leo_dynamics.validation import InputError
 
 from .runner import DEFAULT_OUT_DIR, RunResult
 
 #: Nodes ``--nodes`` may name.
 REPLAY_NODES = ('science', 'guidance')
-#: Samples the source may publish ahead of its slowest follower (the propagator's default
-#: lead, ``leo_dynamics.nodes.propagator.DEFAULT_MAX_LEAD_STEPS``): with 240 a 30-day
-#: science replay took 12.5 s (two runs), with 960 10.9 and 11.5 s.
-LEAD_STEPS = 960
+#: Samples the source may publish ahead of its slowest follower: the propagator's default
+#: lead (with 240 a 30-day science replay took 12.5 s in two runs, with 960 10.9 and 11.5 s).
+LEAD_STEPS = DEFAULT_MAX_LEAD_STEPS
 #: Longest wall-clock wait for a follower that reports no progress before the replay fails [s].
 STALL_S = 60.0
 #: What ``--set`` may override.

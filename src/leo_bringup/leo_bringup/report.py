@@ -303,6 +303,13 @@ class _Window:
 _MESSAGE_HEAD = 31          # opcode 1, length 8, channel 2, sequence 4, log and publish time 16
 
 
+def message_data(buf, offset: int) -> bytes:
+    """The serialized message of the MCAP Message record at byte ``offset`` of a chunk's
+    records ``buf`` (bytes or a uint8 array): after its fixed head, to its record's end."""
+    (length,) = struct.unpack_from('<Q', buf, offset + 1)
+    return bytes(buf[offset + _MESSAGE_HEAD:offset + 9 + length])
+
+
 def _read(buf: np.ndarray, pos: np.ndarray, dtype: str, count: int = 1) -> np.ndarray:
     """``count`` consecutive values of ``dtype`` at each byte position ``pos`` of ``buf``:
     (m, count). The buffer is viewed as ``dtype`` once per alignment residue of the
@@ -402,8 +409,7 @@ def _decode_joint_slowly(decoder, buf, offsets):
     change of the names (a big-endian or unusual record)."""
     runs = []
     for off in offsets.tolist():
-        (length,) = struct.unpack_from('<Q', buf, off + 1)
-        msg = decoder(bytes(buf[off + _MESSAGE_HEAD:off + 9 + length]))
+        msg = decoder(message_data(buf, off))
         names = list(msg.name)
         if not runs or runs[-1][1] != names:
             runs.append(([], names, []))
@@ -466,8 +472,7 @@ def _decode_slowly(decoder, buf, offsets, kind):
     """The same as the decoders above through mcap_ros2 (a big-endian or unusual message)."""
     t, rows = [], []
     for off in offsets.tolist():
-        (length,) = struct.unpack_from('<Q', buf, off + 1)
-        msg = decoder(bytes(buf[off + _MESSAGE_HEAD:off + 9 + length]))
+        msg = decoder(message_data(buf, off))
         t.append(_stamp_ns(msg))
         if kind == 'odometry':
             p, v = msg.pose.pose.position, msg.twist.twist.linear
@@ -791,8 +796,7 @@ class _Collector:
                 little = _little_endian_cdr(buf, offsets)
                 decoder = None if little else self._decoder(schema)
                 for off in offsets.tolist():
-                    (length,) = struct.unpack_from('<Q', buf, off + 1)
-                    data = bytes(buf[off + _MESSAGE_HEAD:off + 9 + length])
+                    data = message_data(buf, off)
                     if little:
                         handle(key, *decode_diagnostic_levels(data))
                     else:

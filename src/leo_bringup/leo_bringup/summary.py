@@ -370,7 +370,7 @@ def _raw_messages(info, topics):
             yield schema, channel.topic, message.data
         return
     from mcap.reader import make_reader
-    from .report import _MESSAGE_HEAD
+    from .report import message_data
     with open(info.path, 'rb') as f:
         summary = make_reader(f).get_summary()
     schemas = {ch.topic: summary.schemas.get(ch.schema_id) for ch in summary.channels.values()}
@@ -379,9 +379,7 @@ def _raw_messages(info, topics):
         merged = sorted((int(o), topic) for topic, offsets in by_topic.items()
                         for o in offsets.tolist())
         for offset, topic in merged:
-            (length,) = struct.unpack_from('<Q', records, offset + 1)
-            # opcode (1), length (8), channel id (2), sequence (4), log and publish time (16)
-            yield schemas[topic], topic, records[offset + _MESSAGE_HEAD:offset + 9 + length]
+            yield schemas[topic], topic, message_data(records, offset)
 
 
 #: Odometry messages decoded together from a bag without indexes.
@@ -418,7 +416,7 @@ def _odometry_blocks(info, topics):
             if block:
                 yield (topic, *_odometry_rows(block))
         return
-    from .report import _MESSAGE_HEAD, _little_endian_cdr, decode_odometry
+    from .report import _little_endian_cdr, decode_odometry, message_data
     for records, by_topic in _indexed_chunks(info, topics):
         buffer = np.frombuffer(records, dtype=np.uint8)
         for topic, offsets in by_topic.items():
@@ -426,11 +424,8 @@ def _odometry_blocks(info, topics):
             if _little_endian_cdr(buffer, offsets):
                 yield (topic, *decode_odometry(buffer, offsets))
                 continue
-            messages = []
-            for offset in offsets.tolist():
-                (length,) = struct.unpack_from('<Q', records, offset + 1)
-                messages.append(records[offset + _MESSAGE_HEAD:offset + 9 + length])
-            yield (topic, *_odometry_rows(messages))
+            yield (topic, *_odometry_rows([message_data(records, offset)
+                                           for offset in offsets.tolist()]))
 
 
 def _indexed_chunks(info, topics):

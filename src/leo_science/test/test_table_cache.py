@@ -86,7 +86,7 @@ def test_ideal_array_tables_are_cached_too(cache, monkeypatch):
                                                                 irradiance=1.0),
                               breaks=tuple(np.arccos(mu_i)))(KAPPA)
     np.testing.assert_array_equal(cached, fresh)
-    # A second build in a fresh process (the lru_cache emptied) reads the file.
+    # A second build, with the lru_cache emptied as in a fresh process, reads the file.
     flux.ideal_array_table.cache_clear()
     with monkeypatch.context() as patch:
         # (building only: beyond 89 deg the table calls the flux directly)
