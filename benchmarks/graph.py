@@ -3,7 +3,9 @@ recording on, against the rclpy cost of moving the same messages the way the gra
 
 - ``graph``: :func:`leo_bringup.runner.run` on ``sun-synchronous`` with ``controller='none'``
   (4 spacecraft, J2, 60 s output, science node on, MCAP recorder on), in one process with
-  the EventsExecutor. Wall time from start to finalised bag.
+  the EventsExecutor. Wall time from start to finalised bag and summary; the summary's bag
+  analysis runs meanwhile in a child process (leo_bringup.bag_follower), so the CPU time
+  (``graph_cpu_s``, this process and its children) is reported beside the floor's.
 - ``floor``: exactly the graph's transport work and no more (``floor.work`` lists it): for
   every topic of the graph's bag, a publisher sending as many messages of the same type and
   size (the bag's own serialized bytes; through ``raw_publish``, as the nodes send theirs),
@@ -161,6 +163,14 @@ def _floor(bag: Path, days_fraction: float, executor_kind: str) -> dict:
             'deliveries_per_s': total / wall, 'work': work}
 
 
+def _cpu_s() -> float:
+    """CPU seconds of this process and its waited-for children so far."""
+    import resource
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
 #: Graph and floor are timed alternately this many times each; the best of each is kept
 #: (the shared machine's noise only ever adds time).
 REPEATS = 2
@@ -170,15 +180,19 @@ def run() -> dict:
     from leo_bringup.bag import bag_info
     from leo_bringup.runner import run as run_graph
     load_before = os.getloadavg()
-    graph_walls, run_walls, floors = [], [], []
+    graph_walls, run_walls, floors, graph_cpus = [], [], [], []
     for _ in range(REPEATS):
         out = Path(tempfile.mkdtemp(prefix='leo-bench-graph-'))
+        cpu0 = _cpu_s()
         wall0 = time.perf_counter()
         result = run_graph('sun-synchronous', days=DAYS, controller='none', out_dir=out)
         graph_walls.append(time.perf_counter() - wall0)
+        graph_cpus.append(_cpu_s() - cpu0)
         run_walls.append(result.summary['wall_s'])
         info = bag_info(result.bag_path)
+        cpu0 = _cpu_s()
         floors.append(_floor(result.bag_path, 1.0, 'events'))
+        floors[-1]['cpu_s'] = _cpu_s() - cpu0
         size = result.bag_path.stat().st_size
         if len(floors) == REPEATS:
             events = _floor(result.bag_path, EXECUTOR_DAYS / DAYS, 'events')
@@ -199,6 +213,11 @@ def run() -> dict:
                         'usually not the first'),
         'graph_wall_s': graph_wall, 'graph_run_wall_s': run_wall,
         'graph_walls_s': graph_walls, 'graph_run_walls_s': run_walls,
+        # CPU of this process and its children (the bag follower) during each graph run,
+        # against the floor's (floor.cpu_s): the graph uses the second core for the
+        # summary's bag analysis while it runs.
+        'graph_cpus_s': graph_cpus,
+        'graph_cpu_s': graph_cpus[graph_walls.index(graph_wall)],
         'floor_walls_s': [f['wall_s'] for f in floors],
         'messages': info.message_count, 'bag_bytes': size,
         'real_time_factor': DAYS * 86400.0 / graph_wall,

@@ -3,7 +3,8 @@
 The design's sizes are checked against ``leo design``'s own inputs; a real run's block
 against :mod:`leo_dynamics.formation_metrics` applied to the library's propagation of the same
 scenario (the bag's states are bit-identical to it, so the numbers must be equal), and the
-bag-based in-band samples against the science node's own statistics.
+bag-based in-band samples against the science node's own statistics. The run's block is the
+bag follower's (leo_bringup.bag_follower), so this also checks it against the library.
 """
 
 import json
@@ -17,6 +18,7 @@ import pytest
 from leo_dynamics.formation_metrics import formation_geometry
 from leo_dynamics.propagation import propagate
 from leo_bringup.bag import read_ros_messages
+from leo_bringup.bag_follower import BagFollower
 from leo_bringup.runner import run
 from leo_bringup.scenario import load_scenario
 from leo_bringup.summary import RunSeries, geometry_block, read_run_series
@@ -48,9 +50,20 @@ def test_design_sizes_of_the_shipped_scenario_are_leo_designs_inputs():
 
 
 @pytest.mark.slow
-def test_a_runs_geometry_block_is_the_library_on_the_same_states(tmp_path):
+def test_a_runs_geometry_block_is_the_library_on_the_same_states(tmp_path, monkeypatch):
     scenario = load_scenario('sun-synchronous')
+    answers, errors = [], []
+    analysis = BagFollower.analysis
+
+    def spy(self, *args, **kwargs):
+        answers.append(analysis(self, *args, **kwargs))
+        errors.append(self.error)
+        return answers[-1]
+
+    monkeypatch.setattr(BagFollower, 'analysis', spy)
     result = run(scenario, days=0.25, out_dir=tmp_path, controller='none')   # no burns
+    # The block below is the bag follower's, computed while the run wrote the bag.
+    assert len(answers) == 1 and answers[0] is not None, errors
     summary = json.loads(result.summary_path.read_text())
     block = summary['geometry']
     t = np.arange(0.0, 0.25 * 86400.0 + 1, 60.0)

@@ -116,7 +116,7 @@ def plot_series(bag_path, scenario) -> dict:
     positions ``(y_km, z_km)``."""
     from leo_dynamics.frames import relative_state_rtn
     from .summary import read_run_series
-    series = read_run_series(bag_path, scenario)
+    series = read_run_series(bag_path, scenario, means=False)    # (plots need no means)
     names = list(series.names)
     out: dict = {'zenith': {}, 'yz': {}}
     reference = 'ref' if 'ref' in names else None

@@ -28,13 +28,15 @@ from .scenario import Scenario, external_controller
 
 def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
                    controller_timeout_s: float, max_dv_m_s, science: bool,
-                   controller_object, namespace: str = '') -> RunResult:
+                   controller_object, namespace: str = '',
+                   follow_bag: bool | None = None) -> RunResult:
     import rclpy
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
     from leo_dynamics.nodes.propagator import PropagatorNode
     from leo_guidance.nodes.guidance import GuidanceNode
     from .bag import LEO_METADATA, BagWriter
+    from .bag_follower import BagFollower, add_followed_analysis
     from .recorder import RecorderNode
 
     bag_path = out / 'run.mcap'
@@ -56,7 +58,10 @@ def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
     status, error = 'failed', None
     watchdog = _Watchdog(controller_timeout_s)
     signals = _Signals()
+    follower = None
     try:
+        # The summary's bag analysis, on the other core as the bag is written.
+        follower = BagFollower.start(tmp_path, scenario, namespace, follow_bag)
         from leo_dynamics.timescales import EpochClock
         epoch_ns = EpochClock(scenario.epoch).epoch_unix_ns
         prop_params = propagator_parameters(scenario, controller_timeout_s=controller_timeout_s,
@@ -152,8 +157,10 @@ def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
                     science=science_summary, wall_s=time.monotonic() - wall0, sim_s=propagator.t,
                     message_counts=dict(writer.counts), domain_id=domain_id, processes=False,
                     controller_report=guidance.report() if guidance is not None else {})
-                from .summary import add_bag_analysis
-                add_bag_analysis(summary, scenario, bag_path)
+                add_followed_analysis(summary, scenario, bag_path, follower,
+                                      bag_ok=bag_error is None)
+            elif follower is not None:
+                follower.close()
             from .summary import write_summary
             write_summary(summary_path, summary)
             if executor is not None:

@@ -60,12 +60,14 @@ def _child_command(role: str, spec: Path) -> list[str]:
 
 def run_processes(scenario: Scenario, out: Path, domain_id: int, *, progress,
                   controller_timeout_s: float, max_dv_m_s, science: bool,
-                  env: Mapping[str, str], namespace: str = '') -> RunResult:
+                  env: Mapping[str, str], namespace: str = '',
+                  follow_bag: bool | None = None) -> RunResult:
     """Each node in its own process on ``domain_id``; the parent supervises and summarises."""
     import pickle
     from leo_dynamics.protocol import AppliedBurn, RejectedBurn
     from .bag import bag_info
-    from .summary import add_bag_analysis, build_summary, write_summary
+    from .bag_follower import ThreadFollower, add_followed_analysis
+    from .summary import build_summary, write_summary
     bag_path, tmp_path = out / 'run.mcap', out / 'run.mcap.tmp'
     summary_path = out / 'summary.json'
     for stale in (bag_path, summary_path, tmp_path):
@@ -86,6 +88,9 @@ def run_processes(scenario: Scenario, out: Path, domain_id: int, *, progress,
         'expected_subscribers': 1 + int(science) + int(needs_states), 'science': science,
         'domain_id': domain_id, 'namespace': namespace}))
     wall0 = time.monotonic()
+    # The summary's bag analysis as the recorder process writes the bag, in a thread: this
+    # process only waits meanwhile.
+    follower = ThreadFollower.start(tmp_path, scenario, namespace, follow_bag)
     roles = _roles(scenario, science)
     children: dict[str, subprocess.Popen] = {}
     logs = {}
@@ -156,7 +161,9 @@ def run_processes(scenario: Scenario, out: Path, domain_id: int, *, progress,
         wall_s=time.monotonic() - wall0, sim_s=float(result.get('t', _read_progress(work))),
         message_counts=counts, domain_id=domain_id, processes=True)
     if bag_path.exists():
-        add_bag_analysis(summary, scenario, bag_path)
+        add_followed_analysis(summary, scenario, bag_path, follower)
+    elif follower is not None:
+        follower.close()
     write_summary(summary_path, summary)
     if progress is not None:
         progress(summary['sim_s'], scenario.duration_s, summary['wall_s'])

@@ -345,6 +345,7 @@ def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out:
     from leo_dynamics.nodes import clock_topic
     from leo_dynamics.timescales import EpochClock
     from .bag import LEO_METADATA, BagWriter, iter_bag
+    from .bag_follower import BagFollower, add_followed_analysis
     from .cli import RunFailure
     from .inprocess import _settle
     from .recorder import RecorderNode
@@ -381,7 +382,10 @@ def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out:
     all_nodes = []
     status, error = 'failed', None
     signals = _Signals()
+    follower = None
     try:
+        # The summary's bag analysis, on the other core as the bag is written.
+        follower = BagFollower.start(tmp_path, scenario, namespace)
         followers = [*nodes, 'recorder']
         pacer = Pacer(followers, start_ns, int(LEAD_STEPS * scenario.output_step_s * 1e9))
         source = ReplaySource(messages(), state_topics=state_topics, followers=followers,
@@ -444,6 +448,8 @@ def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out:
                 status, error = 'failed', bag_error
             summary = _summary(scenario, bag_path, bag_out, nodes, settings, status, error,
                                science, guidance, source, writer, domain_id, wall0)
+            add_followed_analysis(summary, scenario, bag_out, follower,
+                                  bag_ok=bag_error is None)
             from .summary import write_summary
             write_summary(summary_path, summary)
             if executor is not None:
@@ -456,7 +462,7 @@ def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out:
 
 def _summary(scenario, bag_path, bag_out, nodes, settings, status, error, science, guidance,
              source, writer, domain_id, wall0) -> dict:
-    from .summary import add_bag_analysis, build_summary
+    from .summary import build_summary
     science_block = {}
     if science is not None:
         with contextlib.suppress(Exception):
@@ -483,6 +489,4 @@ def _summary(scenario, bag_path, bag_out, nodes, settings, status, error, scienc
         replay_block['controller'] = scenario.controller
         replay_block['commanded'] = commanded_burns(bag_out, scenario)
     summary['replay'] = replay_block
-    with contextlib.suppress(Exception):
-        add_bag_analysis(summary, scenario, bag_out)
     return summary

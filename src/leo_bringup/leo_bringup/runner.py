@@ -376,7 +376,7 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
         controller_timeout_s: float = 30.0, max_dv_m_s: float | None = None,
         localhost_only: bool = True, science: bool | None = None,
         controller_object=None, notify: Callable[[str], None] | None = None,
-        namespace: str = '') -> RunResult:
+        namespace: str = '', follow_bag: bool | None = None) -> RunResult:
     """Run a scenario's graph headless and record it.
 
     Parameters
@@ -415,6 +415,10 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
         ``/<namespace>/clock``, so several formations can share one DDS domain (each run
         with the same ``domain_id`` and its own namespace); the bag records the namespaced
         names and names the namespace in its ``leo`` metadata record.
+    follow_bag : bool, optional
+        Analyse the bag for the summary while it is written (:mod:`leo_bringup.bag_follower`),
+        instead of after the run; default: where the machine has a core to spare and
+        ``LEO_BAG_FOLLOWER`` is not ``0``. The summary is the same either way.
 
     Returns
     -------
@@ -467,7 +471,8 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
             return run_processes(scenario, out, lease.domain_id, progress=progress,
                                  controller_timeout_s=controller_timeout_s,
                                  max_dv_m_s=max_dv_m_s, science=science,
-                                 env={**os.environ, **env}, namespace=namespace)
+                                 env={**os.environ, **env}, namespace=namespace,
+                                 follow_bag=follow_bag)
         # rcl reads the discovery range from the environment at init; the domain id is
         # passed to rclpy.init directly.
         with _environment({'ROS_AUTOMATIC_DISCOVERY_RANGE':
@@ -476,7 +481,8 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
             return run_in_process(scenario, out, lease.domain_id, progress=progress,
                                   controller_timeout_s=controller_timeout_s,
                                   max_dv_m_s=max_dv_m_s, science=science,
-                                  controller_object=controller_object, namespace=namespace)
+                                  controller_object=controller_object, namespace=namespace,
+                                  follow_bag=follow_bag)
     finally:
         lease.release()
 

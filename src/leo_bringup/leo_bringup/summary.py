@@ -186,6 +186,9 @@ class RunSeries:
     t_s: np.ndarray
     states: np.ndarray
     angles: dict
+    #: name -> the states' mean elements (:class:`leo_dynamics.formation_metrics.MeanGeometry`,
+    #: each (K,)), or None where they were not computed.
+    means: dict | None = None
 
 
 def _cdr_stamp(data: bytes) -> tuple[str, int, int]:
@@ -270,90 +273,240 @@ class JointStateReader:
 
 
 def read_run_series(bag_path, scenario, step_s: float = GEOMETRY_STEP_S,
-                    max_samples: int = GEOMETRY_MAX_SAMPLES) -> RunSeries:
-    """Stream a run's bag once: states every ``step_s`` (at most ``max_samples``, always the
-    last), and each companion's view zenith with its in-band flag.
+                    max_samples: int = GEOMETRY_MAX_SAMPLES, *, means: bool = True) -> RunSeries:
+    """Read a run's bag once into :class:`RunSeries` (:class:`RunSeriesBuilder`): states
+    every ``step_s`` (at most ``max_samples``, always the last), each companion's view zenith
+    with its in-band flag, and (``means``) the states' mean elements.
 
-    States are read from the CDR bytes in place (no message objects); the in-band flags
-    (published on change) are decoded and carried forward to each angle's stamp.
+    A complete bag is read chunk by chunk through its indexes; an incomplete one
+    (``run.mcap.tmp`` of a killed run) message by message.
     """
-    from leo_dynamics.timescales import EpochClock
     from .bag import bag_info
-    names = tuple(scenario.names)
-    epoch_ns = EpochClock(scenario.epoch).epoch_unix_ns
-    output_ns = int(round(scenario.output_step_s * 1e9))
-    n_steps = max(1, math.ceil(scenario.duration_s / scenario.output_step_s - 1e-9))
-    stride = max(1, math.ceil(step_s / scenario.output_step_s), math.ceil(n_steps / max_samples))
+    from .namespaces import bag_namespace
     info = bag_info(bag_path)
-    from .namespaces import bag_namespace, in_namespace
     # A namespaced run's topics are under its namespace (leo sim --namespace).
-    ns = bag_namespace(bag_path, [t.name for t in info.topics])
-    from leo_dynamics.nodes import state_topic
-    from leo_science.nodes import ANGLES_TOPIC, IN_BAND_TOPIC
-    from leo_science.records import VIEW_QUANTITIES
-    state_topics = {in_namespace(state_topic(sc), ns): sc for sc in names}
-    angles_topic = in_namespace(ANGLES_TOPIC, ns)
-    in_band_topic = in_namespace(IN_BAND_TOPIC, ns)
-    zenith = VIEW_QUANTITIES[0][0]                              # '<sc>/view_zenith' [rad]
-    kept = {sc: (array('q'), array('d')) for sc in names}
-    last = {}
-    angles = {sc: (array('q'), array('d')) for sc in scenario.maneuverable}
-    angle_reader, zenith_names, zenith_columns = JointStateReader(), None, {}
-    flags: list = []
-    decode_flags = None
-    for topic, stamps, rows in _odometry_blocks(info, list(state_topics)):
-        sc = state_topics[topic]
-        on_grid = np.rint((stamps - epoch_ns) / output_ns).astype(np.int64) % stride == 0
-        kept[sc][0].extend(stamps[on_grid].tolist())
-        kept[sc][1].extend(rows[on_grid].reshape(-1).tolist())
+    builder = RunSeriesBuilder(scenario, bag_namespace(bag_path, [t.name for t in info.topics]),
+                               step_s=step_s, max_samples=max_samples, means=means)
+    if info.complete:
+        schemas = _topic_schemas(info.path)
+        for records, by_topic in _indexed_chunks(info, builder.topics):
+            builder.add_chunk(records, by_topic, schemas)
+        return builder.finish()
+    pending: dict[str, list] = {}
+    for schema, topic, data in _raw_messages(info, builder.topics):
+        if topic not in builder.state_topics:
+            builder.add_message(schema, topic, data)
+            continue
+        block = pending.setdefault(topic, [])
+        block.append(data)
+        if len(block) >= _BLOCK_MESSAGES:
+            builder.add_states(topic, *_odometry_rows(block))
+            pending[topic] = []
+    for topic, block in pending.items():
+        if block:
+            builder.add_states(topic, *_odometry_rows(block))
+    return builder.finish()
+
+
+#: Kept state samples of a spacecraft whose mean elements are computed together. The builder
+#: converts each block as soon as it is full, so a bag read after its run and one followed
+#: while it is written (:mod:`leo_bringup.bag_follower`) give the same means, bit for bit
+#: (first-order Brouwer iterates a whole block until its worst sample converges).
+MEAN_BLOCK_SAMPLES = 4096
+
+
+class RunSeriesBuilder:
+    """:class:`RunSeries` of a run's bag, fed in the bag's file order, a chunk
+    (:meth:`add_chunk`) or a few messages (:meth:`add_states`, :meth:`add_message`) at a
+    time; :meth:`finish` gives the series.
+
+    States are thinned to every ``step_s`` (at most ``max_samples`` per spacecraft; the run's
+    last sample is always kept) and read from the CDR bytes in place; with ``means`` each
+    spacecraft's kept states are converted to mean elements
+    (:func:`leo_dynamics.formation_metrics.mean_geometry`) in blocks of
+    :data:`MEAN_BLOCK_SAMPLES`: as each fills with ``convert_as_read`` (a bag followed while
+    it is written), else all at :meth:`finish`. The in-band flags (published on change) are
+    carried forward to each angle's stamp.
+    """
+
+    def __init__(self, scenario, namespace: str = '', *, step_s: float = GEOMETRY_STEP_S,
+                 max_samples: int = GEOMETRY_MAX_SAMPLES, means: bool = True,
+                 convert_as_read: bool = False):
+        from leo_dynamics.nodes import state_topic
+        from leo_dynamics.timescales import EpochClock
+        from leo_science.nodes import ANGLES_TOPIC, IN_BAND_TOPIC
+        from leo_science.records import VIEW_QUANTITIES
+        from .namespaces import in_namespace
+        self.names = tuple(scenario.names)
+        self._earth = scenario.force_model.earth
+        self._epoch_ns = EpochClock(scenario.epoch).epoch_unix_ns
+        self._output_ns = int(round(scenario.output_step_s * 1e9))
+        n_steps = max(1, math.ceil(scenario.duration_s / scenario.output_step_s - 1e-9))
+        self._stride = max(1, math.ceil(step_s / scenario.output_step_s),
+                           math.ceil(n_steps / max_samples))
+        self.state_topics = {in_namespace(state_topic(sc), namespace): sc for sc in self.names}
+        self.angles_topic = in_namespace(ANGLES_TOPIC, namespace)
+        self.in_band_topic = in_namespace(IN_BAND_TOPIC, namespace)
+        self._zenith = VIEW_QUANTITIES[0][0]                    # '<sc>/view_zenith' [rad]
+        self._kept = {sc: (array('q'), array('d')) for sc in self.names}
+        self._last: dict = {}
+        self._angles = {sc: (array('q'), array('d')) for sc in scenario.maneuverable}
+        self._angle_reader = JointStateReader()
+        self._zenith_names = None
+        self._zenith_columns: dict = {}
+        self._flags: list = []
+        self._decode_flags = None
+        self._means = {sc: [] for sc in self.names} if means else None
+        self._converted = dict.fromkeys(self.names, 0)
+        self._convert_as_read = convert_as_read
+
+    @property
+    def topics(self) -> list[str]:
+        """The topics the series is read from."""
+        return [*self.state_topics, self.angles_topic, self.in_band_topic]
+
+    def add_states(self, topic: str, stamps: np.ndarray, rows: np.ndarray) -> None:
+        """A state topic's next messages: stamps [ns] (n,), (position, velocity) (n, 6)."""
+        sc = self.state_topics[topic]
+        on_grid = (np.rint((stamps - self._epoch_ns) / self._output_ns).astype(np.int64)
+                   % self._stride == 0)
+        kept_t, kept_v = self._kept[sc]
+        kept_t.extend(stamps[on_grid].tolist())
+        kept_v.extend(rows[on_grid].reshape(-1).tolist())
         if not on_grid[-1]:
-            last[sc] = (int(stamps[-1]), tuple(rows[-1].tolist()))
+            self._last[sc] = (int(stamps[-1]), tuple(rows[-1].tolist()))
         else:
-            last.pop(sc, None)
-    for schema, topic, data in _raw_messages(info, [angles_topic, in_band_topic]):
-        if topic == angles_topic:
-            stamp, values = angle_reader.read(data)
-            if angle_reader.names is not zenith_names:
-                zenith_names = angle_reader.names
-                zenith_columns = {sc: zenith_names.index(f'{sc}/{zenith}')
-                                  for sc in angles if f'{sc}/{zenith}' in zenith_names}
-            for sc, column in zenith_columns.items():
-                stamps, theta = angles[sc]
+            self._last.pop(sc, None)
+        if self._convert_as_read:
+            self._convert(sc)
+
+    def _convert(self, sc: str | None = None) -> None:
+        """Mean elements of the kept samples not converted yet: ``sc``'s full blocks as they
+        fill (``convert_as_read``), or at the end every spacecraft's remaining blocks, two
+        at a time in threads (:func:`leo_dynamics.formation_metrics.mean_geometries`)."""
+        if self._means is None:
+            return
+        from leo_dynamics.formation_metrics import mean_geometries
+        blocks = []
+        for name in (self.names if sc is None else (sc,)):
+            kept_v = self._kept[name][1]
+            total, start = len(kept_v) // 6, self._converted[name]
+            while total - start >= (1 if sc is None else MEAN_BLOCK_SAMPLES):
+                stop = min(total, start + MEAN_BLOCK_SAMPLES)
+                # A copy of the slice: a view would stop the array from growing.
+                blocks.append((name, np.frombuffer(kept_v[6 * start:6 * stop]).reshape(-1, 6)))
+                start = stop
+            self._converted[name] = start
+        for (name, _states), mean in zip(blocks, mean_geometries([b for _n, b in blocks],
+                                                                 self._earth)):
+            self._means[name].append(mean)
+
+    def add_message(self, schema, topic: str, data: bytes) -> None:
+        """One ``/science/angles`` or ``/science/in_band`` message (CDR bytes)."""
+        if topic == self.angles_topic:
+            stamp, values = self._angle_reader.read(data)
+            if self._angle_reader.names is not self._zenith_names:
+                self._zenith_names = self._angle_reader.names
+                self._zenith_columns = {sc: self._zenith_names.index(f'{sc}/{self._zenith}')
+                                        for sc in self._angles
+                                        if f'{sc}/{self._zenith}' in self._zenith_names}
+            for sc, column in self._zenith_columns.items():
+                stamps, theta = self._angles[sc]
                 stamps.append(stamp)
                 theta.append(math.degrees(values[column]))
-        else:
-            if decode_flags is None:
+        elif topic == self.in_band_topic:
+            if data[0] == 0 and data[1] == 1:       # little-endian CDR: read in place
+                from .report import decode_diagnostic_levels
+                stamp, levels = decode_diagnostic_levels(data)
+                self._flags.append((stamp, {hw: level == 0 for hw, level in levels}))
+                return
+            if self._decode_flags is None:
                 from mcap_ros2.decoder import DecoderFactory
-                decode_flags = DecoderFactory().decoder_for('cdr', schema)
-            msg = decode_flags(data)
-            flags.append((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
-                          {s.hardware_id: s.level == 0 for s in msg.status}))
-    for sc, (ns, row) in last.items():      # the run's last sample, off the thinned grid
-        if not kept[sc][0] or ns > kept[sc][0][-1]:
-            kept[sc][0].append(ns)
-            kept[sc][1].extend(row)
-    series = {sc: _sorted(np.frombuffer(t, dtype=np.int64), np.frombuffer(v).reshape(-1, 6))
-              for sc, (t, v) in kept.items()}
-    common = _distinct(series[names[0]][0])
-    for t, _v in series.values():
-        # The samples every spacecraft has (sorted, distinct: intersect1d needs no sort).
-        common = np.intersect1d(common, _distinct(t), assume_unique=True)
-    states = np.zeros((common.size, len(names), 6))
-    for k, sc in enumerate(names):
-        t, v = series[sc]
-        states[:, k] = v[np.searchsorted(t, common)]
-    flags.sort(key=lambda f: f[0])
-    flag_t = np.array([f[0] for f in flags], dtype=np.int64)
-    out_angles = {}
-    for sc, (stamps, theta) in angles.items():
-        t, values = _sorted(np.frombuffer(stamps, dtype=np.int64), np.frombuffer(theta))
-        ok = np.array([f[1].get(sc, False) for f in flags], dtype=bool)
-        index = np.searchsorted(flag_t, t, side='right') - 1
-        in_band = np.where(index >= 0, ok[np.clip(index, 0, None)], False) if ok.size \
-            else np.zeros(t.shape, dtype=bool)
-        out_angles[sc] = ((t - epoch_ns) / 1e9, values, in_band)
-    return RunSeries(names=names, t_s=(common - epoch_ns) / 1e9, states=states,
-                     angles=out_angles)
+                self._decode_flags = DecoderFactory().decoder_for('cdr', schema)
+            msg = self._decode_flags(data)
+            self._flags.append((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                                {s.hardware_id: s.level == 0 for s in msg.status}))
+
+    def add_chunk(self, records: bytes, by_topic: Mapping[str, np.ndarray],
+                  schemas: Mapping | None = None) -> None:
+        """One chunk's decompressed ``records`` with {topic: offsets of its Message records
+        (file order)}; ``schemas`` (topic -> mcap Schema) decodes an in-band message.
+
+        States are decoded by :func:`chunk_odometry`, the others one message at a time.
+        """
+        from .report import message_data
+        for topic, offsets in by_topic.items():
+            if topic in self.state_topics:
+                self.add_states(topic, *chunk_odometry(records, offsets))
+        for topic in (self.angles_topic, self.in_band_topic):
+            offsets = by_topic.get(topic)
+            if offsets is None:
+                continue
+            schema = (schemas or {}).get(topic)
+            for offset in offsets.tolist():
+                self.add_message(schema, topic, message_data(records, offset))
+
+    def finish(self) -> RunSeries:
+        """The series of everything added (call once)."""
+        names = self.names
+        for sc, (ns, row) in self._last.items():      # the run's last sample, off the grid
+            kept_t, kept_v = self._kept[sc]
+            if not kept_t or ns > kept_t[-1]:
+                kept_t.append(ns)
+                kept_v.extend(row)
+        self._convert()
+        series = {}
+        for sc, (t, v) in self._kept.items():
+            t = np.frombuffer(t, dtype=np.int64)
+            order = np.argsort(t, kind='stable')
+            series[sc] = (t[order], np.frombuffer(v).reshape(-1, 6)[order], order)
+        common = _distinct(series[names[0]][0])
+        for t, _v, _order in series.values():
+            # The samples every spacecraft has (sorted, distinct: intersect1d needs no sort).
+            common = np.intersect1d(common, _distinct(t), assume_unique=True)
+        states = np.zeros((common.size, len(names), 6))
+        means = {} if self._means is not None else None
+        for k, sc in enumerate(names):
+            t, v, order = series[sc]
+            at = np.searchsorted(t, common)
+            states[:, k] = v[at]
+            if means is not None:
+                means[sc] = _joined_means(self._means[sc], order[at])
+        flags = sorted(self._flags, key=lambda f: f[0])
+        flag_t = np.array([f[0] for f in flags], dtype=np.int64)
+        out_angles = {}
+        for sc, (stamps, theta) in self._angles.items():
+            t, values = _sorted(np.frombuffer(stamps, dtype=np.int64), np.frombuffer(theta))
+            ok = np.array([f[1].get(sc, False) for f in flags], dtype=bool)
+            index = np.searchsorted(flag_t, t, side='right') - 1
+            in_band = np.where(index >= 0, ok[np.clip(index, 0, None)], False) if ok.size \
+                else np.zeros(t.shape, dtype=bool)
+            out_angles[sc] = ((t - self._epoch_ns) / 1e9, values, in_band)
+        return RunSeries(names=names, t_s=(common - self._epoch_ns) / 1e9, states=states,
+                         angles=out_angles, means=means)
+
+
+def chunk_odometry(records: bytes, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps [ns] (n,), (pose.position, twist.linear) (n, 6) [m, m/s]) of the
+    nav_msgs/Odometry Message records at ``offsets`` of a chunk's decompressed ``records``:
+    little-endian CDR as columns in place (:func:`leo_bringup.report.decode_odometry`; no
+    Python per message), a big-endian writer's one by one."""
+    from .report import _little_endian_cdr, decode_odometry, message_data
+    buffer = np.frombuffer(records, dtype=np.uint8)
+    offsets = offsets.astype(np.int64)
+    if _little_endian_cdr(buffer, offsets):
+        return decode_odometry(buffer, offsets)
+    return _odometry_rows([message_data(records, offset) for offset in offsets.tolist()])
+
+
+def _joined_means(blocks: list, index: np.ndarray):
+    """The blocks' mean elements (in kept order) joined, at ``index``."""
+    from leo_dynamics.formation_metrics import MeanGeometry
+    fields = ('a', 'e', 'inc', 'raan', 'argp')
+    if not blocks:
+        return MeanGeometry(*(np.zeros(0) for _ in fields))
+    return MeanGeometry(*(np.concatenate([getattr(b, f) for b in blocks])[index]
+                          for f in fields))
 
 
 def _raw_messages(info, topics):
@@ -369,17 +522,22 @@ def _raw_messages(info, topics):
         for schema, channel, message in read_messages(info.path, topics, recover=True):
             yield schema, channel.topic, message.data
         return
-    from mcap.reader import make_reader
     from .report import message_data
-    with open(info.path, 'rb') as f:
-        summary = make_reader(f).get_summary()
-    schemas = {ch.topic: summary.schemas.get(ch.schema_id) for ch in summary.channels.values()}
+    schemas = _topic_schemas(info.path)
     for records, by_topic in _indexed_chunks(info, topics):
         # The chunk's messages of these topics in file order (the bag's log-time order).
         merged = sorted((int(o), topic) for topic, offsets in by_topic.items()
                         for o in offsets.tolist())
         for offset, topic in merged:
             yield schemas[topic], topic, message_data(records, offset)
+
+
+def _topic_schemas(path) -> dict:
+    """topic -> mcap Schema of a complete bag (from its summary)."""
+    from mcap.reader import make_reader
+    with open(path, 'rb') as f:
+        summary = make_reader(f).get_summary()
+    return {ch.topic: summary.schemas.get(ch.schema_id) for ch in summary.channels.values()}
 
 
 #: Odometry messages decoded together from a bag without indexes.
@@ -392,40 +550,6 @@ def _odometry_rows(messages: list) -> tuple[np.ndarray, np.ndarray]:
     decoded = [odometry_state(m) for m in messages]
     return (np.array([ns for ns, _row in decoded], dtype=np.int64),
             np.array([row for _ns, row in decoded], dtype=np.float64).reshape(-1, 6))
-
-
-def _odometry_blocks(info, topics):
-    """(topic, stamps [ns] (n,), states (n, 6) [m, m/s]) of the Odometry messages of
-    ``topics``, each topic's in file order, a block per chunk (or per
-    :data:`_BLOCK_MESSAGES` messages of a bag without indexes).
-
-    A complete bag is read through its chunks' message indexes, and a chunk's messages of a
-    topic are decoded in place, as columns, by the report's decoder
-    (:func:`leo_bringup.report.decode_odometry`; no Python per message); a big-endian
-    writer's, one by one.
-    """
-    if not info.complete:
-        pending: dict[str, list] = {}
-        for _schema, topic, data in _raw_messages(info, topics):
-            block = pending.setdefault(topic, [])
-            block.append(data)
-            if len(block) >= _BLOCK_MESSAGES:
-                yield (topic, *_odometry_rows(block))
-                pending[topic] = []
-        for topic, block in pending.items():
-            if block:
-                yield (topic, *_odometry_rows(block))
-        return
-    from .report import _little_endian_cdr, decode_odometry, message_data
-    for records, by_topic in _indexed_chunks(info, topics):
-        buffer = np.frombuffer(records, dtype=np.uint8)
-        for topic, offsets in by_topic.items():
-            offsets = offsets.astype(np.int64)
-            if _little_endian_cdr(buffer, offsets):
-                yield (topic, *decode_odometry(buffer, offsets))
-                continue
-            yield (topic, *_odometry_rows([message_data(records, offset)
-                                           for offset in offsets.tolist()]))
 
 
 def _indexed_chunks(info, topics):
@@ -462,7 +586,12 @@ def _indexed_chunks(info, topics):
 def _chunk_records(f, index, decompress, path) -> bytes:
     """The (decompressed) records of the chunk ``index`` points at."""
     f.seek(index.chunk_start_offset + 9)        # opcode (1) and record length (8)
-    chunk = f.read(index.chunk_length - 9)
+    return chunk_body_records(f.read(index.chunk_length - 9), decompress, path)
+
+
+def chunk_body_records(chunk: bytes, decompress, path) -> bytes:
+    """The (decompressed) records of an MCAP Chunk record's body ``chunk``: start, end,
+    uncompressed size (u64 each), crc (u32), compression (string), records (u64-prefixed)."""
     (size,) = struct.unpack_from('<Q', chunk, 16)
     (name_length,) = struct.unpack_from('<I', chunk, 28)
     compression = chunk[32:32 + name_length].decode()
@@ -504,11 +633,13 @@ def geometry_block(series: RunSeries, scenario) -> dict:
     block['sample_step_s'] = float(np.median(np.diff(series.t_s)))
     designed = scenario.designed_states0
     k_ref = names.index(reference)
+    means = series.means or {}
     block['spacecraft'] = formation_geometry(
         series.t_s, series.states[:, k_ref],
         {sc: series.states[:, names.index(sc)] for sc in companions},
         designed[k_ref], {sc: designed[names.index(sc)] for sc in companions},
-        scenario.force_model.earth)
+        scenario.force_model.earth, reference_mean=means.get(reference),
+        companion_means={sc: means[sc] for sc in companions if sc in means} or None)
     return block
 
 
@@ -524,19 +655,35 @@ def view_zenith_spread(series: RunSeries) -> dict:
     return out
 
 
-def add_bag_analysis(summary: dict, scenario, bag_path) -> dict:
-    """Add ``geometry`` and the view-zenith spread (to ``science``, where the science node
-    ran) from the bag to ``summary`` (in place; also returned). A bag that cannot be analysed
-    gives ``geometry.error``, never an exception: the rest of the summary still counts."""
+def series_analysis(series_of, scenario) -> dict:
+    """``{'geometry': ..., 'zenith_spread': ...}`` (:func:`geometry_block`,
+    :func:`view_zenith_spread`) of the :class:`RunSeries` that ``series_of()`` reads. A bag
+    that cannot be analysed gives ``geometry.error``, never an exception."""
     try:
-        series = read_run_series(bag_path, scenario)
-        summary['geometry'] = geometry_block(series, scenario)
-        science = summary.get('science')
-        if science:
-            for sc, spread in view_zenith_spread(series).items():
-                if isinstance(science.get(sc), dict):
-                    for key, value in spread.items():
-                        science[sc].setdefault(key, value)
+        series = series_of()
+        return {'geometry': geometry_block(series, scenario),
+                'zenith_spread': view_zenith_spread(series)}
     except Exception as err:  # a truncated bag, an orbit outside the theory: say so
-        summary['geometry'] = {'error': f'{type(err).__name__}: {err}'}
+        return {'geometry': {'error': f'{type(err).__name__}: {err}'}, 'zenith_spread': {}}
+
+
+def apply_analysis(summary: dict, analysis: Mapping) -> dict:
+    """Put a :func:`series_analysis` into ``summary`` (in place; also returned):
+    ``geometry``, and each companion's view-zenith spread into ``science`` (where the science
+    node ran)."""
+    summary['geometry'] = analysis['geometry']
+    science = summary.get('science')
+    if science:
+        for sc, spread in analysis['zenith_spread'].items():
+            if isinstance(science.get(sc), dict):
+                for key, value in spread.items():
+                    science[sc].setdefault(key, value)
     return summary
+
+
+def add_bag_analysis(summary: dict, scenario, bag_path) -> dict:
+    """Add ``geometry`` and the view-zenith spread from the bag to ``summary``
+    (:func:`apply_analysis` of :func:`series_analysis` of :func:`read_run_series`); the rest
+    of the summary counts even where the bag cannot be analysed."""
+    return apply_analysis(summary, series_analysis(
+        lambda: read_run_series(bag_path, scenario), scenario))

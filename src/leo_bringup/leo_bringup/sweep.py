@@ -347,7 +347,9 @@ def run_case(task: dict) -> CaseOutcome:
     try:
         with _output_to(out / 'run.log'):
             scenario = parse_scenario(copy.deepcopy(task['document']), source=task['source'])
-            run(scenario, out_dir=out, controller_timeout_s=task['controller_timeout_s'])
+            # The other workers have the other cores: the bag is analysed after the run.
+            run(scenario, out_dir=out, controller_timeout_s=task['controller_timeout_s'],
+                follow_bag=False)
     except RunInterrupted as err:
         status, error = 'interrupted', str(err)
     except (RunFailure, InputError) as err:

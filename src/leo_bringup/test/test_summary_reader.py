@@ -1,4 +1,4 @@
-"""The summary's bag readers (leo_bringup.summary._raw_messages, _odometry_blocks) against
+"""The summary's bag readers (leo_bringup.summary._raw_messages, chunk_odometry) against
 independent decoding: the mcap package's own reader and rclpy's deserializer."""
 
 import numpy as np
@@ -68,9 +68,11 @@ def test_odometry_blocks_equal_the_decoded_messages(tmp_path, monkeypatch, odd_c
     # Read as columns (each record's own frame-id lengths), never message by message.
     monkeypatch.setattr(summary, '_odometry_rows', lambda _m: 1 / 0)
     got = {STATE: ([], []), OTHER: ([], [])}
-    for topic, stamps, rows in summary._odometry_blocks(info, [STATE, OTHER]):
-        got[topic][0].extend(stamps.tolist())
-        got[topic][1].extend(map(tuple, rows.tolist()))
+    for records, by_topic in summary._indexed_chunks(info, [STATE, OTHER]):
+        for topic, offsets in by_topic.items():
+            stamps, rows = summary.chunk_odometry(records, offsets)
+            got[topic][0].extend(stamps.tolist())
+            got[topic][1].extend(map(tuple, rows.tolist()))
     for topic in (STATE, OTHER):
         expected = _expected(path, topic)
         assert got[topic][0] == [ns for ns, _row in expected]
@@ -95,10 +97,8 @@ def test_a_killed_runs_bag_is_read_without_indexes(tmp_path):
     writer = _bag(path, close=False)
     info = bag_info(path)
     assert not info.complete
-    stamps = []
-    for topic, block_stamps, _rows in summary._odometry_blocks(info, [STATE]):
-        assert topic == STATE
-        stamps.extend(block_stamps.tolist())
+    messages = [data for _s, topic, data in summary._raw_messages(info, [STATE])]
+    stamps = summary._odometry_rows(messages)[0].tolist()
     # Every finished chunk's messages (the open chunk's are not in the file yet).
     assert 0 < len(stamps) <= writer.counts[STATE]
     expected = [EPOCH_S * 1_000_000_000 + k * (60 * 1_000_000_000 + 123)

@@ -53,8 +53,8 @@ from .mean_elements import osculating_to_mean_state
 from .secular import secular_rates
 from .validation import InputError
 
-__all__ = ['MeanGeometry', 'CompanionGeometry', 'mean_geometry', 'orbit_normals',
-           'orbit_average', 'formation_geometry_series', 'geometry_summary',
+__all__ = ['MeanGeometry', 'CompanionGeometry', 'mean_geometry', 'mean_geometries',
+           'orbit_normals', 'orbit_average', 'formation_geometry_series', 'geometry_summary',
            'formation_geometry']
 
 SECONDS_PER_DAY = 86400.0
@@ -92,7 +92,7 @@ def mean_geometry(states, earth: EarthModel = DEFAULT_EARTH) -> MeanGeometry:
                           (mean.a, mean.e, mean.inc, mean.raan, mean.argp)))
 
 
-def _mean_geometries(series, earth: EarthModel) -> list[MeanGeometry]:
+def mean_geometries(series, earth: EarthModel = DEFAULT_EARTH) -> list[MeanGeometry]:
     """:func:`mean_geometry` of each state series, two at a time in threads on a machine
     with two cores or more: numpy's element-wise loops release the GIL, and a month of
     minute samples of four spacecraft took 0.56 s so against 0.95 s one after the other.
@@ -162,7 +162,10 @@ def _check_series(name: str, states, k: int) -> np.ndarray:
 
 def formation_geometry_series(t_s, reference_states, companion_states: Mapping,
                               designed_reference_state, designed_states: Mapping,
-                              earth: EarthModel = DEFAULT_EARTH) -> dict[str, CompanionGeometry]:
+                              earth: EarthModel = DEFAULT_EARTH, *,
+                              reference_mean: MeanGeometry | None = None,
+                              companion_means: Mapping[str, MeanGeometry] | None = None,
+                              ) -> dict[str, CompanionGeometry]:
     """Per companion, the time series of the module's quantities.
 
     Parameters
@@ -179,6 +182,10 @@ def formation_geometry_series(t_s, reference_states, companion_states: Mapping,
         Each companion's designed state at the epoch (every companion of
         ``companion_states`` must have one).
     earth : EarthModel
+    reference_mean, companion_means : MeanGeometry, mapping of str to MeanGeometry, optional
+        :func:`mean_geometry` of ``reference_states`` and of each companion's states, where
+        the caller has them already (the summary's bag analysis computes them as the bag is
+        read); the others are computed here.
     """
     t = np.asarray(t_s, dtype=float)
     if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
@@ -191,7 +198,19 @@ def formation_geometry_series(t_s, reference_states, companion_states: Mapping,
         if name not in designed_states:
             raise InputError(f'designed_states.{name}', 'missing: every companion needs its '
                                                         'designed state at the epoch')
-    ref_mean, *means = _mean_geometries([ref, *series.values()], earth)
+    given = {**(companion_means or {})}
+    if reference_mean is not None:
+        given[None] = reference_mean
+    for key, mean in given.items():
+        if np.shape(mean.a) != (k,):
+            raise InputError(f'companion_means.{key}' if key else 'reference_mean',
+                             f'expected mean elements of the {k} samples, got shape '
+                             f'{np.shape(mean.a)}')
+    keys = [None, *series]
+    missing = [key for key in keys if key not in given]
+    states_of = {None: ref, **series}
+    given.update(zip(missing, mean_geometries([states_of[key] for key in missing], earth)))
+    ref_mean, means = given[None], [given[name] for name in series]
     design_ref = mean_geometry(np.asarray(designed_reference_state, dtype=float), earth)
     out = {}
     for (name, states), mean in zip(series.items(), means):
@@ -263,8 +282,8 @@ def geometry_summary(series: Mapping[str, CompanionGeometry]) -> dict:
 
 def formation_geometry(t_s, reference_states, companion_states: Mapping,
                        designed_reference_state, designed_states: Mapping,
-                       earth: EarthModel = DEFAULT_EARTH) -> dict:
+                       earth: EarthModel = DEFAULT_EARTH, **means) -> dict:
     """:func:`geometry_summary` of :func:`formation_geometry_series` (same arguments)."""
     return geometry_summary(formation_geometry_series(
         t_s, reference_states, companion_states, designed_reference_state, designed_states,
-        earth))
+        earth, **means))

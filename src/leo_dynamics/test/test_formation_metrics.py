@@ -122,16 +122,16 @@ def test_uncontrolled_formation_keeps_its_sizes_and_drifts_as_the_design_says(un
 
 def test_threaded_mean_geometries_equal_the_serial_ones_bit_for_bit(monkeypatch):
     """The geometry's mean elements are worked out two series at a time in threads
-    (formation_metrics._mean_geometries); one core gives the serial calls. Same bits."""
+    (formation_metrics.mean_geometries); one core gives the serial calls. Same bits."""
     from leo_dynamics import formation_metrics
     design = design_formation(SUN_SYNC_REF, SIZES, 'C', 'exact-270', 'closed-form')
     states = osculating_states(design)
     t = np.arange(0.0, 86400.0 + 1, 60.0)
     traj = propagate(np.array(list(states.values())), t)
     series = [traj[:, k] for k in range(traj.shape[1])]
-    threaded = formation_metrics._mean_geometries(series, JGM2)
+    threaded = formation_metrics.mean_geometries(series, JGM2)
     monkeypatch.setattr(formation_metrics.os, 'cpu_count', lambda: 1)
-    serial = formation_metrics._mean_geometries(series, JGM2)
+    serial = formation_metrics.mean_geometries(series, JGM2)
     for a, b, states_k in zip(threaded, serial, series):
         for field in ('a', 'e', 'inc', 'raan', 'argp', 'normal'):
             assert np.array_equal(getattr(a, field), getattr(b, field)), field
