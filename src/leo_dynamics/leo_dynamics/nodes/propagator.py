@@ -87,6 +87,12 @@ DEFAULT_MAX_LEAD_STEPS = 960
 #: Samples between two progress reports (each costs a message; the recorder's buffer holds
 #: about this many samples' messages more).
 PROGRESS_EVERY_SAMPLES = 64
+#: Longest wait [s, wall clock] for the ROS graph to name the node of a publisher on a
+#: maneuver topic when a burn arrives: DDS discovers a publisher before the node information
+#: that names it (ros_discovery_info), and the burn is judged by its publishers' node names.
+NODE_NAME_WAIT_S = 2.0
+#: What rmw reports as the node of a publisher whose node information has not arrived.
+_UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
 #: The node's parameters, its one definition (descriptors, start checks, yaml file:
 #: config/propagator.yaml). Writable while it runs: max_dv_m_s (the next burn received),
@@ -630,12 +636,21 @@ class PropagatorNode(Node):
         publish no registered controller's horizon topic (docs/security.md, layer 2). Which
         publisher sent a message is not visible in rclpy, so while such a node is on the
         topic no burn there can be attributed to a controller."""
-        def names(infos):
-            return {f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos}
-        registered = set()
-        for name in self.settings.controllers:
-            registered |= names(self.get_publishers_info_by_topic(horizon_topic(name)))
-        return sorted(names(self.get_publishers_info_by_topic(topic)) - registered)
+        topics = [topic, *(horizon_topic(name) for name in self.settings.controllers)]
+        deadline = time.monotonic() + NODE_NAME_WAIT_S
+        while True:
+            infos = [self.get_publishers_info_by_topic(t) for t in topics]
+            # rmw updates its graph from its own thread: a short wait, only while a node is
+            # unnamed (a rare moment, just after a publisher appeared), lets the name come.
+            if all(i.node_name != _UNKNOWN_NODE for group in infos for i in group) \
+                    or time.monotonic() > deadline:
+                break
+            time.sleep(0.01)
+
+        def names(group):
+            return {f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in group}
+        registered = set().union(*(names(group) for group in infos[1:]))
+        return sorted(names(infos[0]) - registered)
 
     def _publish_rejections(self, final: bool = False) -> None:
         for burn in self._stepper.take_rejections(self.t if final else None):
