@@ -1,6 +1,7 @@
 """The science node's CDR shortcuts against rclpy's own (de)serialization."""
 
 import math
+import struct
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
@@ -155,3 +156,23 @@ def test_joint_state_writer_matches_the_message(frame, names):
 def struct_bits(value: float) -> bytes:
     import struct
     return struct.pack('<d', value)
+
+
+@pytest.mark.parametrize('frame, names', [
+    ('brdf', angle_names(['leo1', 'leo2', 'leo3'])), ('', flux_names(['ocean'])),
+    ('abc', ['a', 'bc', 'def'])])
+def test_joint_state_writer_batches_are_its_single_records_byte_for_byte(frame, names):
+    # serialize_many builds a batch of steps as one array: each record must be exactly the
+    # one serialize packs (the previous test checks that against two CDR implementations).
+    import numpy as np
+    rng = np.random.default_rng(7)
+    stamps = 946728000_000000000 + np.cumsum(rng.integers(1, 120_000_000_000, 50))
+    values = rng.normal(size=(50, len(names))) * 1e3
+    values[3, 0] = float('nan')
+    values[4, -1] = -0.0
+    writer = JointStateWriter(frame, names)
+    assert writer.serialize_many(stamps, values) == [
+        writer.serialize(int(s), v) for s, v in zip(stamps, values.tolist())]
+    assert writer.serialize_many(stamps[:0], values[:0]) == []
+    with pytest.raises(struct.error):
+        writer.serialize_many([2 ** 31 * 1_000_000_000], values[:1])

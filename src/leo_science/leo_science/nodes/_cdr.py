@@ -98,6 +98,27 @@ class JointStateWriter:
                          self._values.pack(*values), _EMPTY_VELOCITY_AND_EFFORT))
 
 
+    def serialize_many(self, stamps_ns, values) -> list[bytes]:
+        """:meth:`serialize` of each row of ``values`` (K, names) with its stamp (K,) [ns],
+        the same bytes, built as one array (a batch of steps costs one copy, not K packs)."""
+        stamps = np.asarray(stamps_ns, dtype=np.int64)
+        values = np.ascontiguousarray(values, dtype='<f8').reshape(stamps.size, self.size)
+        head = 4 + self._STAMP.size + len(self._fixed)
+        size = head + 8 * self.size + len(_EMPTY_VELOCITY_AND_EFFORT)
+        out = np.zeros((stamps.size, size), dtype=np.uint8)
+        out[:, :4] = np.frombuffer(_LE_HEADER, dtype=np.uint8)
+        sec, nanosec = np.divmod(stamps, 1_000_000_000)
+        if sec.size and not -2 ** 31 <= int(sec.min()) <= int(sec.max()) < 2 ** 31:
+            raise struct.error('header.stamp.sec out of the int32 range')
+        out[:, 4:8] = sec.astype('<i4').view(np.uint8).reshape(-1, 4)
+        out[:, 8:12] = nanosec.astype('<u4').view(np.uint8).reshape(-1, 4)
+        out[:, 12:head] = np.frombuffer(self._fixed, dtype=np.uint8)
+        out[:, head:head + 8 * self.size] = values.view(np.uint8).reshape(stamps.size,
+                                                                          8 * self.size)
+        blob = out.tobytes()
+        return [blob[k:k + size] for k in range(0, len(blob), size)]
+
+
 _EMPTY_VELOCITY_AND_EFFORT = bytes(8)
 
 

@@ -117,6 +117,8 @@ class NodeSettings:
 #: max_lead_steps beyond the last one).
 PROGRESS_EVERY_STEPS = 120
 
+#: The reason of a view that counts (leo_science.geometry.ViewGeometry.reasons).
+_IN_BAND = 'in band'
 _OK = int.from_bytes(DiagnosticStatus.OK, 'little')
 _WARN = int.from_bytes(DiagnosticStatus.WARN, 'little')
 
@@ -288,12 +290,12 @@ class ScienceNode(Node):
         self.processed += len(steps)
         if not publish:
             return
-        rows = self._rows(batch)
         first_step = self._step_count
-        for k, stamp in enumerate(stamps):
-            self._step_count += 1
-            if (self._step_count - 1) % self.settings.publish_every == 0:
-                self._publish_step(rows[k], stamp)
+        self._step_count += len(steps)
+        chosen = np.flatnonzero((np.arange(first_step, self._step_count)
+                                 % self.settings.publish_every) == 0)
+        if chosen.size:
+            self._publish_steps(batch, np.asarray(stamps, dtype=np.int64), chosen)
         if self.settings.markers_every and all(s in self._ref_velocity for s in stamps):
             self._publish_markers(first_step, stamps, t, states)
         else:       # markers off (or switched on within this batch): no trail to draw yet
@@ -353,21 +355,6 @@ class ScienceNode(Node):
         self._done = True
         self._publish_progress()
 
-    def _rows(self, batch) -> list:
-        """Per step, the plain floats (SI: rad, W/m^2) and flags to publish (converted once
-        per batch)."""
-        cfg = self._processor.config
-        views = []
-        for sc, view in batch.views.items():
-            views.append(list(zip([sc] * view.theta.size, view.line_of_sight_brdf.tolist(),
-                                  view.in_band.tolist(), view.reasons().tolist())))
-        angles = angle_values(batch, cfg.companions).tolist()
-        target = target_values(batch).tolist()
-        flux = flux_values(batch, cfg.surfaces).tolist()
-        scored = batch.scored.tolist()
-        return [([v[k] for v in views], angles[k], target[k], scored[k], flux[k])
-                for k in range(len(scored))]
-
     def _publish(self, publisher, data: bytes) -> None:
         send = self._sends.get(publisher)
         if send is None:     # rclpy's publish without its per-call wrapper (raw_publish)
@@ -379,20 +366,39 @@ class ScienceNode(Node):
         self.published += 1
         self._counts[publisher] += 1
 
-    def _publish_step(self, row, stamp: int) -> None:
-        views, angles, target, scored, flux = row
-        statuses = []
-        for sc, los, in_band, reason in views:
-            if self.settings.line_of_sight:
-                self._publish(self._los_pubs[sc], self._los_writer.serialize(stamp, *los))
-            statuses.append((_OK if in_band else _WARN, f'science/{sc}', reason, sc))
-        self._publish(self._angles_pub, self._angles_writer.serialize(stamp, angles))
-        if self.settings.in_band_every_step or statuses != self._last_flags:
-            self._publish(self._in_band_pub, diagnostic_array(stamp, statuses))
+    def _publish_steps(self, batch, stamps, chosen) -> None:
+        """The records of the batch's steps ``chosen`` (indices), topic by topic in stamp
+        order (the bag orders by log time, then topic: the same file as step by step): the
+        lines of sight (when on), the angles, the in-band flags where they change (every
+        step with ``in_band_every_step``), the target, the fluxes of the steps that count."""
+        cfg = self._processor.config
+        stamps = stamps[chosen]
+        if self.settings.line_of_sight:
+            for sc, view in batch.views.items():
+                for stamp, los in zip(stamps.tolist(),
+                                      view.line_of_sight_brdf[chosen].tolist()):
+                    self._publish(self._los_pubs[sc], self._los_writer.serialize(stamp, *los))
+        for data in self._angles_writer.serialize_many(
+                stamps, angle_values(batch, cfg.companions)[chosen]):
+            self._publish(self._angles_pub, data)
+        # A step's flags: per companion in band or the reason why not (in band iff 'in band').
+        reasons = [(sc, view.reasons()[chosen]) for sc, view in batch.views.items()]
+        changed = np.ones(stamps.size, dtype=bool)
+        if not self.settings.in_band_every_step and reasons:
+            changed[1:] = np.any([r[1:] != r[:-1] for _sc, r in reasons], axis=0)
+        for k in np.flatnonzero(changed).tolist():
+            statuses = [(_OK if r[k] == _IN_BAND else _WARN, f'science/{sc}', str(r[k]), sc)
+                        for sc, r in reasons]
+            if k == 0 and statuses == self._last_flags and not self.settings.in_band_every_step:
+                continue
+            self._publish(self._in_band_pub, diagnostic_array(int(stamps[k]), statuses))
             self._last_flags = statuses
-        self._publish(self._target_pub, self._target_writer.serialize(stamp, target))
-        if scored:
-            self._publish(self._flux_pub, self._flux_writer.serialize(stamp, flux))
+        for data in self._target_writer.serialize_many(stamps, target_values(batch)[chosen]):
+            self._publish(self._target_pub, data)
+        scored = np.asarray(batch.scored, dtype=bool)[chosen]
+        for data in self._flux_writer.serialize_many(
+                stamps[scored], flux_values(batch, cfg.surfaces)[chosen][scored]):
+            self._publish(self._flux_pub, data)
 
 
 def main(args=None) -> None:
