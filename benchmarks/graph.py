@@ -3,9 +3,11 @@ recording on, against the rclpy cost of moving the same messages the way the gra
 
 - ``graph``: :func:`leo_bringup.runner.run` on ``sun-synchronous`` with ``controller='none'``
   (4 spacecraft, J2, 60 s output, science node on, MCAP recorder on), in one process with
-  the EventsExecutor. Wall time from start to finalised bag and summary; the summary's bag
-  analysis runs meanwhile in a child process (leo_bringup.bag_follower), so the CPU time
-  (``graph_cpu_s``, this process and its children) is reported beside the floor's.
+  the EventsExecutor. Wall time from start to finalised bag and summary. As ``leo sim``
+  runs it, with its helper processes (leo_bringup.runner.use_helpers: the summary's bag
+  analysis and the science node's computation on the other core), so the CPU time
+  (``graph_cpu_s``, this process and its children) is reported beside the floor's, and the
+  same run without them (``graph_without_helpers_wall_s``, one core like the floor).
 - ``floor``: exactly the graph's transport work and no more (``floor.work`` lists it): for
   every topic of the graph's bag, a publisher sending as many messages of the same type and
   size (the bag's own serialized bytes; through ``raw_publish``, as the nodes send theirs),
@@ -180,7 +182,7 @@ def run() -> dict:
     from leo_bringup.bag import bag_info
     from leo_bringup.runner import run as run_graph
     load_before = os.getloadavg()
-    graph_walls, run_walls, floors, graph_cpus = [], [], [], []
+    graph_walls, run_walls, floors, graph_cpus, alone_walls = [], [], [], [], []
     for _ in range(REPEATS):
         out = Path(tempfile.mkdtemp(prefix='leo-bench-graph-'))
         cpu0 = _cpu_s()
@@ -193,6 +195,14 @@ def run() -> dict:
         cpu0 = _cpu_s()
         floors.append(_floor(result.bag_path, 1.0, 'events'))
         floors[-1]['cpu_s'] = _cpu_s() - cpu0
+        alone = Path(tempfile.mkdtemp(prefix='leo-bench-graph-alone-'))
+        wall0 = time.perf_counter()
+        run_graph('sun-synchronous', days=DAYS, controller='none', out_dir=alone,
+                  helpers=False)
+        alone_walls.append(time.perf_counter() - wall0)
+        for path in alone.iterdir():
+            path.unlink()
+        os.rmdir(alone)
         size = result.bag_path.stat().st_size
         if len(floors) == REPEATS:
             events = _floor(result.bag_path, EXECUTOR_DAYS / DAYS, 'events')
@@ -218,6 +228,10 @@ def run() -> dict:
         # summary's bag analysis while it runs.
         'graph_cpus_s': graph_cpus,
         'graph_cpu_s': graph_cpus[graph_walls.index(graph_wall)],
+        # The same run without the helper processes (helpers=False: one core, as the floor).
+        'graph_without_helpers_walls_s': alone_walls,
+        'graph_without_helpers_wall_s': min(alone_walls),
+        'ratio_without_helpers_to_floor': min(alone_walls) / floor['wall_s'],
         'floor_walls_s': [f['wall_s'] for f in floors],
         'messages': info.message_count, 'bag_bytes': size,
         'real_time_factor': DAYS * 86400.0 / graph_wall,

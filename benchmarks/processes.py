@@ -2,7 +2,9 @@
 science and recording on) with one process per node against all nodes in one process, in
 the same run.
 
-- ``one_process``: :func:`leo_bringup.runner.run` with ``processes=False``;
+- ``one_process``: :func:`leo_bringup.runner.run` with ``processes=False`` (its helper
+  processes on: the bag follower and the science worker, as ``leo sim`` runs it);
+- ``one_process_without_helpers``: the same with ``helpers=False`` (everything on one core);
 - ``processes``: the same with ``processes=True`` (propagator, guidance, science and
   recorder each in its own process, talking over Fast DDS on one host).
 
@@ -30,15 +32,16 @@ def _cpu_s() -> float:
     return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
-def _one(processes: bool, out_dir: str) -> dict:
+def _one(processes: bool, out_dir: str, helpers: bool | None = None) -> dict:
     from leo_bringup.runner import run
     load_before = os.getloadavg()
     cpu0 = _cpu_s()
     began = time.perf_counter()
     result = run('sun-synchronous', days=DAYS, controller='none', out_dir=out_dir,
-                 processes=processes)
+                 processes=processes, helpers=helpers)
     wall = time.perf_counter() - began
-    return {'processes': processes, 'wall_s': wall, 'run_wall_s': result.summary['wall_s'],
+    return {'processes': processes, 'helpers': helpers, 'wall_s': wall,
+            'run_wall_s': result.summary['wall_s'],
             'cpu_s': _cpu_s() - cpu0, 'messages': result.summary['messages'],
             'status': result.summary['status'],
             'load_average_before_1_5_15': [round(x, 2) for x in load_before],
@@ -51,20 +54,28 @@ REPEATS = 2
 
 
 def run() -> dict:
-    ones, manys = [], []
+    ones, manys, alones = [], [], []
     with tempfile.TemporaryDirectory(prefix='leo-bench-processes-') as tmp:
         for k in range(REPEATS):
             ones.append(_one(False, os.path.join(tmp, f'one{k}')))
             manys.append(_one(True, os.path.join(tmp, f'processes{k}')))
+            alones.append(_one(False, os.path.join(tmp, f'alone{k}'), helpers=False))
     one = min(ones, key=lambda r: r['wall_s'])
     many = min(manys, key=lambda r: r['wall_s'])
+    alone = min(alones, key=lambda r: r['wall_s'])
     return {
         'scenario': 'sun-synchronous', 'controller': 'none', 'days': DAYS,
         'repeats': REPEATS, 'one_process': one, 'processes': many,
         'one_process_walls_s': [r['wall_s'] for r in ones],
         'processes_walls_s': [r['wall_s'] for r in manys],
         'ratio': many['wall_s'] / one['wall_s'], 'goal_ratio': 1.3,
+        # The one-process graph without its helper processes (the bag follower, the science
+        # worker: leo_bringup.runner.use_helpers), i.e. on one core as --processes' nodes
+        # would be without their second one: what the helpers give the default run.
+        'one_process_without_helpers': alone,
+        'one_process_without_helpers_walls_s': [r['wall_s'] for r in alones],
+        'ratio_to_one_process_without_helpers': many['wall_s'] / alone['wall_s'],
         'cpu_ratio': many['cpu_s'] / one['cpu_s'],
-        'same_messages': all(r['messages'] == one['messages'] for r in ones + manys),
+        'same_messages': all(r['messages'] == one['messages'] for r in ones + manys + alones),
         'cpu_count': os.cpu_count(),
     }

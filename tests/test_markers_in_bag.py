@@ -9,7 +9,8 @@ import pytest
 
 from leo_bringup.bag import read_messages, read_ros_messages
 from leo_bringup.runner import run
-from leo_science.nodes.science import MARKERS_EVERY_STEPS, TRAIL_POINTS
+from leo_science.batch_outputs import TRAIL_POINTS
+from leo_science.nodes.science import MARKERS_EVERY_STEPS
 
 
 @pytest.fixture(scope='module')

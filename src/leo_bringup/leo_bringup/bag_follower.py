@@ -33,9 +33,6 @@ import sys
 
 import numpy as np
 
-#: Environment variable that turns the follower off (``0``): the bag is then analysed after
-#: the run. It is off anyway on a one-core machine, where it could only compete.
-FOLLOWER_VARIABLE = 'LEO_BAG_FOLLOWER'
 #: How long the run waits for the child's answer after the bag is closed [s]; the child
 #: then has at most the whole analysis left, which a 30-day run does in ~1.3 s.
 ANSWER_TIMEOUT_S = 120.0
@@ -44,11 +41,6 @@ POLL_S = 0.02
 
 _MAGIC = b'\x89MCAP0\r\n'
 _SCHEMA, _CHANNEL, _CHUNK, _MESSAGE_INDEX, _DATA_END = 0x03, 0x04, 0x06, 0x07, 0x0F
-
-
-def follower_enabled() -> bool:
-    """Whether runs analyse their bag while writing it (:data:`FOLLOWER_VARIABLE`)."""
-    return os.environ.get(FOLLOWER_VARIABLE, '1') != '0' and (os.cpu_count() or 1) >= 2
 
 
 class BagFollower:
@@ -68,10 +60,10 @@ class BagFollower:
 
     @classmethod
     def start(cls, path, scenario, namespace: str = '',
-              follow: bool | None = None) -> 'BagFollower | None':
-        """A follower of ``path``, or None where it cannot start or is not wanted:
-        ``follow`` False, or None and :func:`follower_enabled` says no."""
-        if not (follower_enabled() if follow is None else follow):
+              follow: bool = True) -> 'BagFollower | None':
+        """A follower of ``path``, or None where it cannot start or is not wanted
+        (``follow`` False: leo_bringup.runner.use_helpers decides)."""
+        if not follow:
             return None
         try:
             return cls(path, scenario, namespace)
@@ -142,9 +134,9 @@ class ThreadFollower:
 
     @classmethod
     def start(cls, path, scenario, namespace: str = '',
-              follow: bool | None = None) -> 'ThreadFollower | None':
+              follow: bool = True) -> 'ThreadFollower | None':
         """As :meth:`BagFollower.start`."""
-        if not (follower_enabled() if follow is None else follow):
+        if not follow:
             return None
         return cls(path, scenario, namespace)
 

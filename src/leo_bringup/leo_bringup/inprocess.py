@@ -29,7 +29,7 @@ from .scenario import Scenario, external_controller
 def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
                    controller_timeout_s: float, max_dv_m_s, science: bool,
                    controller_object, namespace: str = '',
-                   follow_bag: bool | None = None) -> RunResult:
+                   helpers: bool = False) -> RunResult:
     import rclpy
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
@@ -61,7 +61,7 @@ def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
     follower = None
     try:
         # The summary's bag analysis, on the other core as the bag is written.
-        follower = BagFollower.start(tmp_path, scenario, namespace, follow_bag)
+        follower = BagFollower.start(tmp_path, scenario, namespace, helpers)
         from leo_dynamics.timescales import EpochClock
         epoch_ns = EpochClock(scenario.epoch).epoch_unix_ns
         prop_params = propagator_parameters(scenario, controller_timeout_s=controller_timeout_s,
@@ -80,7 +80,8 @@ def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
                 parameter_overrides=_parameters(guidance_parameters(scenario)), **common)
             nodes.append(guidance)
         if science:
-            science_node = _build_science(scenario, context, common)
+            # With helpers, its science on the other core (leo_science.worker).
+            science_node = _build_science(scenario, context, common, offload=helpers)
             nodes.append(science_node)
         topics = sorted({topic for node in nodes for topic in node_topics(node)})
         plan = recording_plan(scenario, {node.get_name(): node_topics(node) for node in nodes},
@@ -144,9 +145,9 @@ def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
             if bag_error is not None:
                 status, error = 'failed', bag_error
             science_summary = {}
-            if science_node is not None and hasattr(science_node, 'processor'):
+            if science_node is not None and hasattr(science_node, 'summary'):
                 with contextlib.suppress(Exception):
-                    science_summary = science_node.processor.summary()
+                    science_summary = science_node.summary()
             summary = {}
             if propagator is not None:
                 from .summary import build_summary

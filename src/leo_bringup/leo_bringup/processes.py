@@ -61,7 +61,7 @@ def _child_command(role: str, spec: Path) -> list[str]:
 def run_processes(scenario: Scenario, out: Path, domain_id: int, *, progress,
                   controller_timeout_s: float, max_dv_m_s, science: bool,
                   env: Mapping[str, str], namespace: str = '',
-                  follow_bag: bool | None = None) -> RunResult:
+                  helpers: bool = False) -> RunResult:
     """Each node in its own process on ``domain_id``; the parent supervises and summarises."""
     import pickle
     from leo_dynamics.protocol import AppliedBurn, RejectedBurn
@@ -90,7 +90,7 @@ def run_processes(scenario: Scenario, out: Path, domain_id: int, *, progress,
     wall0 = time.monotonic()
     # The summary's bag analysis as the recorder process writes the bag, in a thread: this
     # process only waits meanwhile.
-    follower = ThreadFollower.start(tmp_path, scenario, namespace, follow_bag)
+    follower = ThreadFollower.start(tmp_path, scenario, namespace, helpers)
     roles = _roles(scenario, science)
     children: dict[str, subprocess.Popen] = {}
     logs = {}
@@ -377,7 +377,7 @@ def _child_main(role: str, spec_path: str) -> int:
             node.finish()
             _wait_for_acks(node, ACK_WAIT_S)
             if hasattr(node, 'processor'):
-                (work / 'science.json').write_text(json.dumps(node.processor.summary(),
+                (work / 'science.json').write_text(json.dumps(node.summary(),
                                                               default=float))
         elif role == 'recorder':
             code = _recorder_child(scenario, spec, common, executor, stop)

@@ -346,6 +346,7 @@ def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out:
     from leo_dynamics.timescales import EpochClock
     from .bag import LEO_METADATA, BagWriter, iter_bag
     from .bag_follower import BagFollower, add_followed_analysis
+    from .runner import use_helpers
     from .cli import RunFailure
     from .inprocess import _settle
     from .recorder import RecorderNode
@@ -385,7 +386,7 @@ def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out:
     follower = None
     try:
         # The summary's bag analysis, on the other core as the bag is written.
-        follower = BagFollower.start(tmp_path, scenario, namespace)
+        follower = BagFollower.start(tmp_path, scenario, namespace, use_helpers())
         followers = [*nodes, 'recorder']
         pacer = Pacer(followers, start_ns, int(LEAD_STEPS * scenario.output_step_s * 1e9))
         source = ReplaySource(messages(), state_topics=state_topics, followers=followers,
@@ -466,7 +467,7 @@ def _summary(scenario, bag_path, bag_out, nodes, settings, status, error, scienc
     science_block = {}
     if science is not None:
         with contextlib.suppress(Exception):
-            science_block = science.processor.summary()
+            science_block = science.summary()
     note = None
     try:
         applied = applied_records(bag_path, scenario)

@@ -229,10 +229,28 @@ def science_available() -> bool:
         return False
 
 
-def _build_science(scenario: Scenario, context, common: dict):
+#: Environment variable that keeps a run in its own process(es) (``0``; see :func:`use_helpers`).
+HELPERS_VARIABLE = 'LEO_HELPERS'
+
+
+def use_helpers(requested: bool | None = None) -> bool:
+    """Whether a run starts its helper processes beside the graph: the summary's bag
+    analysis while the bag is written (:mod:`leo_bringup.bag_follower`) and, in one process,
+    the science node's computation (:mod:`leo_science.worker`). ``requested`` decides where
+    given; else yes unless :data:`HELPERS_VARIABLE` is ``0`` or the machine has one core
+    (where they could only compete with the graph). The bag and the summary are the same
+    either way."""
+    if requested is not None:
+        return bool(requested)
+    return os.environ.get(HELPERS_VARIABLE, '1') != '0' and (os.cpu_count() or 1) >= 2
+
+
+def _build_science(scenario: Scenario, context, common: dict, offload: bool = False):
+    """The graph's science node (``offload``: its science in a worker process, so that a
+    one-process graph's executor keeps its core; leo_science.worker)."""
     from leo_science.nodes.science import ScienceNode
     kwargs = dict(common)
-    kwargs['parameter_overrides'] = _parameters({'use_sim_time': True,
+    kwargs['parameter_overrides'] = _parameters({'use_sim_time': True, 'offload': offload,
                                                  **science_parameters(scenario)})
     return ScienceNode(**kwargs)
 
@@ -376,7 +394,7 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
         controller_timeout_s: float = 30.0, max_dv_m_s: float | None = None,
         localhost_only: bool = True, science: bool | None = None,
         controller_object=None, notify: Callable[[str], None] | None = None,
-        namespace: str = '', follow_bag: bool | None = None) -> RunResult:
+        namespace: str = '', helpers: bool | None = None) -> RunResult:
     """Run a scenario's graph headless and record it.
 
     Parameters
@@ -415,10 +433,11 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
         ``/<namespace>/clock``, so several formations can share one DDS domain (each run
         with the same ``domain_id`` and its own namespace); the bag records the namespaced
         names and names the namespace in its ``leo`` metadata record.
-    follow_bag : bool, optional
-        Analyse the bag for the summary while it is written (:mod:`leo_bringup.bag_follower`),
-        instead of after the run; default: where the machine has a core to spare and
-        ``LEO_BAG_FOLLOWER`` is not ``0``. The summary is the same either way.
+    helpers : bool, optional
+        Start the helper processes beside the graph (:func:`use_helpers`: the bag analysed
+        while it is written; in one process, the science computed in a worker); default:
+        where the machine has a core to spare and ``LEO_HELPERS`` is not ``0``. The bag and
+        the summary are the same either way.
 
     Returns
     -------
@@ -472,7 +491,7 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
                                  controller_timeout_s=controller_timeout_s,
                                  max_dv_m_s=max_dv_m_s, science=science,
                                  env={**os.environ, **env}, namespace=namespace,
-                                 follow_bag=follow_bag)
+                                 helpers=use_helpers(helpers))
         # rcl reads the discovery range from the environment at init; the domain id is
         # passed to rclpy.init directly.
         with _environment({'ROS_AUTOMATIC_DISCOVERY_RANGE':
@@ -482,7 +501,7 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
                                   controller_timeout_s=controller_timeout_s,
                                   max_dv_m_s=max_dv_m_s, science=science,
                                   controller_object=controller_object, namespace=namespace,
-                                  follow_bag=follow_bag)
+                                  helpers=use_helpers(helpers))
     finally:
         lease.release()
 

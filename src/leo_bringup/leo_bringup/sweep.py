@@ -347,9 +347,9 @@ def run_case(task: dict) -> CaseOutcome:
     try:
         with _output_to(out / 'run.log'):
             scenario = parse_scenario(copy.deepcopy(task['document']), source=task['source'])
-            # The other workers have the other cores: the bag is analysed after the run.
+            # The other workers have the other cores: no helper processes.
             run(scenario, out_dir=out, controller_timeout_s=task['controller_timeout_s'],
-                follow_bag=False)
+                helpers=False)
     except RunInterrupted as err:
         status, error = 'interrupted', str(err)
     except (RunFailure, InputError) as err:

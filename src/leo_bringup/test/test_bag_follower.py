@@ -15,7 +15,6 @@ import time
 import numpy as np
 import pytest
 
-from leo_bringup import bag_follower
 from leo_bringup.bag import BagWriter, QosSpec
 from leo_bringup.bag_follower import BagFollower, ThreadFollower
 from leo_bringup.scenario import load_scenario
@@ -136,8 +135,15 @@ def test_the_child_leaves_when_its_parent_has_gone(run_bag, tmp_path):
     follower.close()
 
 
-def test_the_follower_can_be_turned_off(monkeypatch, tmp_path):
-    monkeypatch.setenv(bag_follower.FOLLOWER_VARIABLE, '0')
+def test_helpers_are_on_unless_turned_off_or_on_one_core(monkeypatch, tmp_path):
+    from leo_bringup import runner
+    monkeypatch.setattr(runner.os, 'cpu_count', lambda: 2)
+    monkeypatch.delenv(runner.HELPERS_VARIABLE, raising=False)
+    assert runner.use_helpers() and not runner.use_helpers(False)
+    monkeypatch.setenv(runner.HELPERS_VARIABLE, '0')
+    assert not runner.use_helpers() and runner.use_helpers(True)
+    monkeypatch.delenv(runner.HELPERS_VARIABLE)
+    monkeypatch.setattr(runner.os, 'cpu_count', lambda: 1)
+    assert not runner.use_helpers()
     for follower_class in (BagFollower, ThreadFollower):
-        assert follower_class.start(tmp_path / 'run.mcap.tmp', object()) is None
         assert follower_class.start(tmp_path / 'run.mcap.tmp', object(), follow=False) is None

@@ -40,3 +40,6 @@
     # publish /formation/markers every n-th step (0: never); the trails hold every step; allowed
     # range [0, inf); writable while the node runs
     markers_every: 30
+    # compute the science in a worker process beside the node (leo_science.worker; the same
+    # outputs), so that a one-process graph's executor keeps its core; read-only
+    offload: false

@@ -23,6 +23,8 @@ set``), from the next batch: ``publish_every``, ``line_of_sight``, ``in_band_eve
 from __future__ import annotations
 
 import dataclasses
+import time
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,26 +45,24 @@ from leo_dynamics.nodes.parameters import Param, ParameterTable, declare
 from leo_dynamics.nodes.protocol import Progress, progress_to_message, progress_topic
 from leo_dynamics.protocol import DONE_NS
 from leo_dynamics.reference import PAPER_EPOCH
+from leo_dynamics.timescales import EpochClock
 
 from ..brdf import DEFAULT_SURFACES, SURFACES
 from ..geometry import DEFAULT_LATITUDE_BAND_DEG
-from ..markers import (DecimatedTrails, Trails, formation_markers, orbit_period_s,
-                       positions_rtn, target_rtn)
+from ..batch_outputs import BatchComputer
 from ..processor import ScienceConfig, ScienceProcessor
 from ..quadrature import RULES
-from ..records import (TARGET_NAMES, angle_names, angle_values, flux_names, flux_values,
-                       target_values)
+from ..records import TARGET_NAMES, angle_names, flux_names
+from ..worker import ANSWER_TIMEOUT_S, ScienceWorker, WorkerError
 from ._cdr import (JointStateWriter, StampedTripleWriter, diagnostic_array,
                    odometry_stamp_and_position, odometry_stamp_position_velocity)
 from . import (ANGLES_TOPIC, BRDF_FRAME, FLUX_TOPIC, GEOCENTRIC_FRAME, IN_BAND_TOPIC,
                TARGET_TOPIC, line_of_sight_topic)
-from .markers import MARKERS_TOPIC, serialized_marker_array
+from .markers import MARKERS_TOPIC
 
 #: Steps between two /formation/markers (one MarkerArray costs ~1 ms to build: every 30 min of
 #: a 60 s run keeps it a few per cent of the run and of the bag).
 MARKERS_EVERY_STEPS = 30
-#: Points per trail at most (an orbit of 60 s steps has ~110: every other one is drawn).
-TRAIL_POINTS = 60
 
 #: The node's parameters, its one definition (descriptors, start checks, yaml file:
 #: config/science.yaml). Writable while it runs, from the next batch: publish_every,
@@ -94,7 +94,20 @@ PARAMETERS = ParameterTable(
     Param('markers_every', MARKERS_EVERY_STEPS, 'publish /formation/markers every n-th step '
                                                 '(0: never); the trails hold every step', '',
           '[0, inf)', read_only=False),
+    Param('offload', False, 'compute the science in a worker process beside the node '
+                            '(leo_science.worker; the same outputs), so that a one-process '
+                            "graph's executor keeps its core"),
 )
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """A batch sent to be processed: its steps, the run's index of its first published
+    step, and the publish_every it was sent with."""
+
+    steps: int
+    first_step: int
+    publish_every: int
 
 
 @dataclass(frozen=True)
@@ -174,10 +187,17 @@ class ScienceNode(Node):
                  'surfaces': list(p['surfaces'])}, epoch=p['epoch'])
             config = dataclasses.replace(config, reference=p['reference'],
                                          companions=companions)
-            processor = ScienceProcessor(config)
-        self._processor = processor
-        cfg = processor.config
-        self._names = processor.names
+        else:
+            config = processor.config
+        self._config = cfg = config
+        self._epoch_clock = EpochClock(cfg.epoch)
+        self._names = (cfg.reference,) + tuple(cfg.companions)
+        # The science itself: here (an injected processor always), or in a worker process.
+        self._worker = ScienceWorker(cfg) if processor is None and p['offload'] else None
+        self._computer = None
+        if self._worker is None:
+            self._computer = BatchComputer(processor if processor is not None
+                                           else ScienceProcessor(cfg))
 
         self._los_pubs = {sc: self.create_publisher(Vector3Stamped, line_of_sight_topic(sc),
                                                     GRAPH_QOS)
@@ -189,7 +209,6 @@ class ScienceNode(Node):
         self._flux_pub = self.create_publisher(JointState, FLUX_TOPIC, GRAPH_QOS)
         self._markers_pub = (self.create_publisher(MarkerArray, MARKERS_TOPIC, GRAPH_QOS)
                              if self.settings.markers_every else None)
-        self._trails = Trails()
         self._ref_velocity: dict[int, tuple] = {}    # stamp -> the reference's velocity
         # Raw subscriptions: only the stamp and position are needed (see _cdr).
         for sc in self._names:
@@ -197,6 +216,7 @@ class ScienceNode(Node):
                                      lambda raw, sc=sc: self._on_state(sc, raw), GRAPH_QOS,
                                      raw=True)
 
+        self._in_worker: deque[_Batch] = deque()    # sent to the worker, in order
         self._partial: dict[int, dict] = {}   # stamp -> {sc: position}
         self._complete: list[tuple[int, dict]] = []
         self._step_count = 0
@@ -226,7 +246,7 @@ class ScienceNode(Node):
     def _on_parameters(self, changed: dict) -> None:
         """A writable parameter was set (``ros2 param set``): from the next batch on."""
         self.settings = dataclasses.replace(self.settings, **changed)
-        s, cfg = self.settings, self._processor.config
+        s, cfg = self.settings, self._config
         if s.line_of_sight and not self._los_pubs:
             self._los_pubs = {sc: self.create_publisher(Vector3Stamped, line_of_sight_topic(sc),
                                                         GRAPH_QOS) for sc in cfg.companions}
@@ -242,25 +262,43 @@ class ScienceNode(Node):
 
     @property
     def processor(self) -> ScienceProcessor:
-        """The processor, with every complete step received so far processed.
+        """The processor (not with ``offload``: it lives in the worker), with every complete
+        step received so far processed.
 
         Pending steps are published too while the node's context is up (after a shutdown
         they still enter the statistics).
         """
+        if self._computer is None:
+            raise AttributeError('the science node computes in a worker process (offload): '
+                                 'use summary()')
         self.flush(publish=self.context.ok())
-        return self._processor
+        return self._computer.processor
 
     @property
     def taken(self) -> int:
-        """Complete steps received so far (processed, or waiting for the next batch)."""
-        return self.processed + len(self._complete)
+        """Complete steps received so far (processed, in the worker, or waiting for the next
+        batch)."""
+        in_worker = self._worker.in_flight if self._worker is not None else 0
+        return self.processed + in_worker + len(self._complete)
 
     def summary(self) -> dict:
-        """summary.json's ``science`` block, after processing every complete step."""
-        return self.processor.summary()
+        """summary.json's ``science`` block, after processing every complete step (and
+        publishing the outputs while the node's context is up)."""
+        publish = self.context.ok()
+        self.flush(publish=publish)
+        if self._worker is None:
+            return self._computer.processor.summary()
+        outputs, summary = self._worker.summary()
+        self._take_outputs(outputs, publish)
+        return summary
+
+    def destroy_node(self):
+        if self._worker is not None:
+            self._worker.close()
+        return super().destroy_node()
 
     def _on_state(self, sc: str, raw: bytes) -> None:
-        if self._markers_pub is not None and sc == self._processor.config.reference:
+        if self._markers_pub is not None and sc == self._config.reference:
             stamp, (x, y, z), velocity = odometry_stamp_position_velocity(raw)
             self._ref_velocity[stamp] = velocity
         else:
@@ -279,56 +317,62 @@ class ScienceNode(Node):
                 self.flush()
 
     def flush(self, publish: bool = True) -> None:
-        """Process (and publish, unless told not to) every complete step not yet processed."""
+        """Process (and publish, unless told not to) every complete step not yet processed;
+        with ``offload`` send them to the worker, and publish what it has sent back."""
+        self._take_ready()
         if not self._complete:
             return
         steps, self._complete = self._complete, []
-        stamps = [stamp for stamp, _ in steps]
-        t = np.array([self._processor.clock.t_from_unix_ns(stamp) for stamp in stamps])
+        stamps = np.array([stamp for stamp, _ in steps], dtype=np.int64)
+        t = np.array([self._epoch_clock.t_from_unix_ns(stamp) for stamp, _ in steps])
         states = {sc: np.array([entry[sc] for _, entry in steps]) for sc in self._names}
-        batch = self._processor.process(t, states)
-        self.processed += len(steps)
-        if not publish:
+        s = self.settings
+        # Markers need the reference's velocity at every step (markers off, or switched on
+        # within this batch: no trail to draw yet).
+        markers = bool(publish and s.markers_every
+                       and all(stamp in self._ref_velocity for stamp, _ in steps))
+        velocities = [self._ref_velocity.pop(stamp, None) for stamp, _ in steps]
+        job = dict(stamps=stamps, t=t, states=states,
+                   v_ref=np.array(velocities) if markers else None,
+                   first_step=self._step_count, markers_every=s.markers_every if markers else 0,
+                   line_of_sight=s.line_of_sight, publish=publish)
+        batch = _Batch(len(steps), self._step_count, s.publish_every)
+        if publish:
+            self._step_count += len(steps)
+        if self._worker is None:
+            self._publish_outputs(batch, self._computer.compute(**job))
+        else:
+            self._worker.submit(len(steps), **job)
+            self._in_worker.append(batch)
+
+    def _take_ready(self, timeout_s: float | None = 0.0) -> None:
+        """Publish the worker's outputs that have come back (waiting up to ``timeout_s`` for
+        the first)."""
+        if self._worker is not None and self._in_worker:
+            self._take_outputs(self._worker.take(timeout_s), self.context.ok())
+
+    def _take_outputs(self, answers, publish: bool) -> None:
+        for answer in answers:
+            if answer[0] == 'outputs':
+                self._publish_outputs(self._in_worker.popleft(), answer[2], publish)
+
+    def _publish_outputs(self, batch: '_Batch', outputs, publish: bool = True) -> None:
+        """A processed batch: counted, and its records and markers published (outputs None:
+        it went into the statistics only)."""
+        self.processed += batch.steps
+        if outputs is None or not publish:
             return
-        first_step = self._step_count
-        self._step_count += len(steps)
-        chosen = np.flatnonzero((np.arange(first_step, self._step_count)
-                                 % self.settings.publish_every) == 0)
+        chosen = np.flatnonzero((np.arange(batch.first_step, batch.first_step + batch.steps)
+                                 % batch.publish_every) == 0)
         if chosen.size:
-            self._publish_steps(batch, np.asarray(stamps, dtype=np.int64), chosen)
-        if self.settings.markers_every and all(s in self._ref_velocity for s in stamps):
-            self._publish_markers(first_step, stamps, t, states)
-        else:       # markers off (or switched on within this batch): no trail to draw yet
-            for stamp in stamps:
-                self._ref_velocity.pop(stamp, None)
+            self._publish_steps(outputs, chosen)
+        for _k, data in outputs.markers:
+            # (_publish: held back like every other message when a reader lags)
+            self._publish(self._markers_pub, data)
         # States arrive in stamp order, so every later step is stamped after this batch.
-        self._low_ns = max(self._low_ns, stamps[-1] + 1)
+        self._low_ns = max(self._low_ns, int(outputs.stamps[-1]) + 1)
         if self.processed - self._reported >= PROGRESS_EVERY_STEPS:
             self._publish_progress()
-
-    def _publish_markers(self, first_step: int, stamps, t, states) -> None:
-        """Every step's relative positions into the trails; every ``markers_every``-th step
-        a MarkerArray (leo_science.markers: spheres, trails, the target, lines of sight) in
-        ``ref/rtn``, the frame of ``/formation/<sc>/relative`` (leo_dynamics.frames)."""
-        cfg = self._processor.config
-        r_ref = states[cfg.reference]
-        v_ref = np.array([self._ref_velocity.pop(stamp) for stamp in stamps])
-        relative = {sc: positions_rtn(r_ref, v_ref, states[sc]) for sc in cfg.companions}
-        if self._trails.trail_s == np.inf:       # one orbit of the reference
-            self._trails.trail_s = orbit_period_s(r_ref[0], v_ref[0], cfg.earth.mu)
-        every = self.settings.markers_every
-        for k, stamp in enumerate(stamps):
-            for sc in cfg.companions:
-                self._trails.add(sc, t[k], relative[sc][k])
-            self._trails.add(cfg.reference, t[k], (0.0, 0.0, 0.0))
-            if (first_step + k) % every:
-                continue
-            specs = formation_markers({sc: relative[sc][k] for sc in cfg.companions},
-                                      DecimatedTrails(self._trails, TRAIL_POINTS),
-                                      target_rtn(r_ref[k], cfg.earth.radius, cfg.toa_altitude),
-                                      reference=cfg.reference)
-            # (_publish: held back like every other message when a reader lags)
-            self._publish(self._markers_pub, serialized_marker_array(specs, stamp))
 
     def _on_timer(self) -> None:
         before = self.processed
@@ -352,6 +396,13 @@ class ScienceNode(Node):
     def finish(self) -> None:
         """The run has ended: process and publish what is left, then report done."""
         self.flush()
+        deadline = time.monotonic() + ANSWER_TIMEOUT_S
+        while self._in_worker:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise WorkerError(f'the science worker has not answered for '
+                                  f'{ANSWER_TIMEOUT_S:g} s')
+            self._take_ready(left)
         self._done = True
         self._publish_progress()
 
@@ -366,23 +417,21 @@ class ScienceNode(Node):
         self.published += 1
         self._counts[publisher] += 1
 
-    def _publish_steps(self, batch, stamps, chosen) -> None:
-        """The records of the batch's steps ``chosen`` (indices), topic by topic in stamp
-        order (the bag orders by log time, then topic: the same file as step by step): the
-        lines of sight (when on), the angles, the in-band flags where they change (every
-        step with ``in_band_every_step``), the target, the fluxes of the steps that count."""
-        cfg = self._processor.config
-        stamps = stamps[chosen]
-        if self.settings.line_of_sight:
-            for sc, view in batch.views.items():
-                for stamp, los in zip(stamps.tolist(),
-                                      view.line_of_sight_brdf[chosen].tolist()):
+    def _publish_steps(self, outputs, chosen) -> None:
+        """The records of a batch's steps ``chosen`` (indices; leo_science.batch_outputs),
+        topic by topic in stamp order (the bag orders by log time, then topic: the same file
+        as step by step): the lines of sight (when on), the angles, the in-band flags where
+        they change (every step with ``in_band_every_step``), the target, the fluxes of the
+        steps that count."""
+        stamps = outputs.stamps[chosen]
+        if outputs.line_of_sight is not None and self._los_pubs:
+            for sc, los_all in outputs.line_of_sight.items():
+                for stamp, los in zip(stamps.tolist(), los_all[chosen].tolist()):
                     self._publish(self._los_pubs[sc], self._los_writer.serialize(stamp, *los))
-        for data in self._angles_writer.serialize_many(
-                stamps, angle_values(batch, cfg.companions)[chosen]):
+        for data in self._angles_writer.serialize_many(stamps, outputs.angles[chosen]):
             self._publish(self._angles_pub, data)
         # A step's flags: per companion in band or the reason why not (in band iff 'in band').
-        reasons = [(sc, view.reasons()[chosen]) for sc, view in batch.views.items()]
+        reasons = [(sc, r[chosen]) for sc, r in outputs.reasons]
         changed = np.ones(stamps.size, dtype=bool)
         if not self.settings.in_band_every_step and reasons:
             changed[1:] = np.any([r[1:] != r[:-1] for _sc, r in reasons], axis=0)
@@ -393,11 +442,11 @@ class ScienceNode(Node):
                 continue
             self._publish(self._in_band_pub, diagnostic_array(int(stamps[k]), statuses))
             self._last_flags = statuses
-        for data in self._target_writer.serialize_many(stamps, target_values(batch)[chosen]):
+        for data in self._target_writer.serialize_many(stamps, outputs.target[chosen]):
             self._publish(self._target_pub, data)
-        scored = np.asarray(batch.scored, dtype=bool)[chosen]
-        for data in self._flux_writer.serialize_many(
-                stamps[scored], flux_values(batch, cfg.surfaces)[chosen][scored]):
+        scored = outputs.scored[chosen]
+        for data in self._flux_writer.serialize_many(stamps[scored],
+                                                     outputs.flux[chosen][scored]):
             self._publish(self._flux_pub, data)
 
 
