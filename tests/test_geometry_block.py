@@ -61,7 +61,8 @@ def test_a_runs_geometry_block_is_the_library_on_the_same_states(tmp_path, monke
         return answers[-1]
 
     monkeypatch.setattr(BagFollower, 'analysis', spy)
-    result = run(scenario, days=0.25, out_dir=tmp_path, controller='none')   # no burns
+    # (helpers=True: a run this short does not start them by default)
+    result = run(scenario, days=0.25, out_dir=tmp_path, controller='none', helpers=True)
     # The block below is the bag follower's, computed while the run wrote the bag.
     assert len(answers) == 1 and answers[0] is not None, errors
     summary = json.loads(result.summary_path.read_text())

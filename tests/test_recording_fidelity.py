@@ -27,8 +27,12 @@ pytestmark = pytest.mark.slow
 def bags(tmp_path_factory):
     root = tmp_path_factory.mktemp('fidelity')
     out = {}
-    for name, processes in (('one', False), ('again', False), ('processes', True)):
-        result = run('sun-synchronous', days=DAYS, out_dir=root / name, processes=processes)
+    # 'again' with the helper processes (the bag follower, the science worker), which a run
+    # this short does not start by default: the same bag bytes with or without them.
+    for name, processes, helpers in (('one', False, False), ('again', False, True),
+                                     ('processes', True, None)):
+        result = run('sun-synchronous', days=DAYS, out_dir=root / name, processes=processes,
+                     helpers=helpers)
         assert result.summary['status'] == 'finished'
         out[name] = result.bag_path
     return out
@@ -64,6 +68,7 @@ def _sequence(path):
 
 
 def test_two_runs_in_one_process_give_the_same_bag_bytes(bags):
+    # (the second with its helper processes: the science computed in a worker process)
     assert _sequence(bags['one']) == _sequence(bags['again'])
     assert bags['one'].read_bytes() == bags['again'].read_bytes()
 

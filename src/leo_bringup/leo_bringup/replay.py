@@ -386,7 +386,8 @@ def _replay_in_process(bag_path: Path, info, scenario, nodes, state_topics, out:
     follower = None
     try:
         # The summary's bag analysis, on the other core as the bag is written.
-        follower = BagFollower.start(tmp_path, scenario, namespace, use_helpers())
+        follower = BagFollower.start(tmp_path, scenario, namespace,
+                                     use_helpers(None, scenario.duration_days))
         followers = [*nodes, 'recorder']
         pacer = Pacer(followers, start_ns, int(LEAD_STEPS * scenario.output_step_s * 1e9))
         source = ReplaySource(messages(), state_topics=state_topics, followers=followers,

@@ -231,18 +231,24 @@ def science_available() -> bool:
 
 #: Environment variable that keeps a run in its own process(es) (``0``; see :func:`use_helpers`).
 HELPERS_VARIABLE = 'LEO_HELPERS'
+#: Shortest run [days] that starts the helper processes by default. Starting them costs
+#: about 0.8 s (their imports; the graph waits for the science worker's first answer); they
+#: save about 0.1 s a simulated day (benchmarks/results/processes.json: 30 days take 7.8 s
+#: with them, 9.8 s without), so they pay from about 9 days on.
+HELPERS_MIN_DAYS = 10.0
 
 
-def use_helpers(requested: bool | None = None) -> bool:
-    """Whether a run starts its helper processes beside the graph: the summary's bag
-    analysis while the bag is written (:mod:`leo_bringup.bag_follower`) and, in one process,
-    the science node's computation (:mod:`leo_science.worker`). ``requested`` decides where
-    given; else yes unless :data:`HELPERS_VARIABLE` is ``0`` or the machine has one core
-    (where they could only compete with the graph). The bag and the summary are the same
-    either way."""
+def use_helpers(requested: bool | None = None, days: float = math.inf) -> bool:
+    """Whether a run of ``days`` starts its helper processes beside the graph: the summary's
+    bag analysis while the bag is written (:mod:`leo_bringup.bag_follower`) and, in one
+    process, the science node's computation (:mod:`leo_science.worker`). ``requested``
+    decides where given; else yes for a run of :data:`HELPERS_MIN_DAYS` or more, unless
+    :data:`HELPERS_VARIABLE` is ``0`` or the machine has one core (where they could only
+    compete with the graph). The bag and the summary are the same either way."""
     if requested is not None:
         return bool(requested)
-    return os.environ.get(HELPERS_VARIABLE, '1') != '0' and (os.cpu_count() or 1) >= 2
+    return (days >= HELPERS_MIN_DAYS and os.environ.get(HELPERS_VARIABLE, '1') != '0'
+            and (os.cpu_count() or 1) >= 2)
 
 
 def _build_science(scenario: Scenario, context, common: dict, offload: bool = False):
@@ -436,8 +442,9 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
     helpers : bool, optional
         Start the helper processes beside the graph (:func:`use_helpers`: the bag analysed
         while it is written; in one process, the science computed in a worker); default:
-        where the machine has a core to spare and ``LEO_HELPERS`` is not ``0``. The bag and
-        the summary are the same either way.
+        where the machine has a core to spare and ``LEO_HELPERS`` is not ``0``, and in one
+        process for runs of 10 days or more (``HELPERS_MIN_DAYS``). The bag and the summary
+        are the same either way.
 
     Returns
     -------
@@ -491,6 +498,7 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
                                  controller_timeout_s=controller_timeout_s,
                                  max_dv_m_s=max_dv_m_s, science=science,
                                  env={**os.environ, **env}, namespace=namespace,
+                                 # (a thread here, which costs nothing to start)
                                  helpers=use_helpers(helpers))
         # rcl reads the discovery range from the environment at init; the domain id is
         # passed to rclpy.init directly.
@@ -501,7 +509,7 @@ def run(scenario, *, days: float | None = None, controller: str | None = None,
                                   controller_timeout_s=controller_timeout_s,
                                   max_dv_m_s=max_dv_m_s, science=science,
                                   controller_object=controller_object, namespace=namespace,
-                                  helpers=use_helpers(helpers))
+                                  helpers=use_helpers(helpers, scenario.duration_days))
     finally:
         lease.release()
 

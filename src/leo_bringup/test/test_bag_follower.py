@@ -135,11 +135,14 @@ def test_the_child_leaves_when_its_parent_has_gone(run_bag, tmp_path):
     follower.close()
 
 
-def test_helpers_are_on_unless_turned_off_or_on_one_core(monkeypatch, tmp_path):
+def test_helpers_are_on_for_long_runs_unless_turned_off_or_on_one_core(monkeypatch, tmp_path):
     from leo_bringup import runner
     monkeypatch.setattr(runner.os, 'cpu_count', lambda: 2)
     monkeypatch.delenv(runner.HELPERS_VARIABLE, raising=False)
     assert runner.use_helpers() and not runner.use_helpers(False)
+    # Short runs in one process: starting them would cost more than they save.
+    assert runner.use_helpers(None, runner.HELPERS_MIN_DAYS)
+    assert not runner.use_helpers(None, 1.0) and runner.use_helpers(True, 1.0)
     monkeypatch.setenv(runner.HELPERS_VARIABLE, '0')
     assert not runner.use_helpers() and runner.use_helpers(True)
     monkeypatch.delenv(runner.HELPERS_VARIABLE)
