@@ -9,6 +9,9 @@ its message indexes in one write) into the same :class:`~leo_bringup.summary.Run
 the post-run analysis uses, converting the states to mean elements block by block. When the
 run ends, only the last chunk and the geometry itself are left.
 
+With ``--processes`` the parent only waits while the node processes run, so the same reading
+runs in a thread of it instead (:class:`ThreadFollower`).
+
 The child reads nothing but the file, so the summary still comes from the bag, and its
 analysis equals :func:`~leo_bringup.summary.add_bag_analysis` of the finished bag bit for bit
 (tested). Wherever it cannot give one (it died, the bag ended without its data end, it did not
@@ -40,7 +43,6 @@ ANSWER_TIMEOUT_S = 120.0
 POLL_S = 0.02
 
 _MAGIC = b'\x89MCAP0\r\n'
-_SCHEMA, _CHANNEL, _CHUNK, _MESSAGE_INDEX, _DATA_END = 0x03, 0x04, 0x06, 0x07, 0x0F
 
 
 class BagFollower:
@@ -209,6 +211,7 @@ def follow(path, builder, wait) -> None:
     was renamed to (read from there if it was renamed before it could be opened here);
     running out of records after that means the bag is incomplete (:class:`_Incomplete`)."""
     import zstandard
+    from mcap.opcode import Opcode
     from mcap.records import Channel, Schema
     from .bag import _read_record_body
     from .summary import chunk_body_records
@@ -249,29 +252,29 @@ def follow(path, builder, wait) -> None:
                 closed = wait()
                 continue
             pos += 9 + length
-            if chunk is not None and opcode != _MESSAGE_INDEX:
+            if chunk is not None and opcode != Opcode.MESSAGE_INDEX:
                 # Its message indexes all follow it: the chunk is whole.
                 builder.add_chunk(chunk_body_records(chunk, decompress, path),
                                   {topic: np.sort(np.concatenate(parts))
                                    for topic, parts in offsets.items()}, topic_schemas)
                 chunk, offsets = None, {}
-            if opcode == _SCHEMA:
+            if opcode == Opcode.SCHEMA:
                 schema = _read_record_body(Schema, body)
                 schemas[schema.id] = schema
-            elif opcode == _CHANNEL:
+            elif opcode == Opcode.CHANNEL:
                 channel = _read_record_body(Channel, body)
                 if channel.topic in wanted:
                     channels[channel.id] = channel.topic
                     topic_schemas[channel.topic] = schemas.get(channel.schema_id)
-            elif opcode == _CHUNK:
+            elif opcode == Opcode.CHUNK:
                 chunk = body
-            elif opcode == _MESSAGE_INDEX:
+            elif opcode == Opcode.MESSAGE_INDEX:
                 (channel_id,) = struct.unpack_from('<H', body)
                 topic = channels.get(channel_id)
                 if topic is not None and len(body) > 6:
                     pairs = np.frombuffer(body, dtype='<u8', offset=6).reshape(-1, 2)
                     offsets.setdefault(topic, []).append(pairs[:, 1].astype(np.int64))
-            elif opcode == _DATA_END:
+            elif opcode == Opcode.DATA_END:
                 return
 
 
