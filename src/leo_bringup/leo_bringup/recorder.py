@@ -36,8 +36,9 @@ records only its own: the discovered topics under the namespace, its sim time on
 the statuses named after its own nodes. The subscription QoS follows the
 publishers, as rosbag2 does: reliable unless a publisher is best effort, transient-local
 only if every publisher is. The bytes are written as received, except on transient-local
-topics (the declarations and statuses), which are re-serialized: across processes Fast DDS
-delivers their samples with trailing padding that the same samples lack in one process.
+topics (the declarations and statuses), which are re-serialized
+(:func:`leo_dynamics.nodes.cdr.canonical_cdr`): across processes Fast DDS delivers their
+samples with trailing padding that the same samples lack in one process.
 """
 
 from __future__ import annotations
@@ -265,11 +266,13 @@ class RecorderNode(Node):
         if latched:
             # Fast DDS hands a transient-local sample that crossed processes over with 2-3
             # bytes of trailing padding that the same sample lacks in one process: the
-            # (rare) latched messages are re-serialized, so that both give the same bytes.
-            from rclpy.serialization import deserialize_message, serialize_message
+            # (rare) latched messages are re-serialized, canonically (zero padding: rclpy's
+            # serializer leaves whatever its buffer held), so that both give the same bytes.
+            from rclpy.serialization import deserialize_message
+            from leo_dynamics.nodes.cdr import canonical_cdr
             deliver = callback
             callback = lambda data, cls=cls, deliver=deliver: deliver(
-                serialize_message(deserialize_message(data, cls)))
+                canonical_cdr(deserialize_message(data, cls)))
         self._subscribed[topic] = self.create_subscription(cls, topic, callback, qos, raw=True)
         return True
 

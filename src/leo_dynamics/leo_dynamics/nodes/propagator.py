@@ -70,6 +70,7 @@ from . import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, GRAPH_QOS, HOLD_BACK_LIMIT_S, LAT
 from .protocol import (applied_to_message, horizon_from_message, progress_from_message,
                        progress_to_message, progress_topic, rejected_to_message,
                        status_to_message)
+from .cdr import publish_canonical
 from .parameters import Param, ParameterTable, declare
 
 #: Default largest accepted |dv| of one burn [m/s]: far above the paper's cm/s keeping burns
@@ -489,7 +490,8 @@ class PropagatorNode(Node):
         applied = AppliedBurn(maneuver.sc, maneuver.epoch_s, tuple(float(x) for x in dv_eci),
                               maneuver.frame, tuple(maneuver.dv),
                               tuple(float(x) for x in prop.states[burn.index]))
-        self._applied_pubs[maneuver.sc].publish(applied_to_message(applied, self._epoch))
+        publish_canonical(self._applied_pubs[maneuver.sc],
+                          applied_to_message(applied, self._epoch))
         self._applied_count[maneuver.sc] += 1
         self.published += 1
         self.applied.append(applied)
@@ -657,8 +659,8 @@ class PropagatorNode(Node):
             self.rejected.append(burn)
             self.get_logger().warning(f'rejected burn for {burn.sc} at t = '
                                       f'{burn.epoch_s:.9g} s: {burn.reason}')
-            self._rejected_pubs[burn.sc].publish(rejected_to_message(burn, self._epoch,
-                                                                     self.get_namespace()))
+            publish_canonical(self._rejected_pubs[burn.sc],
+                              rejected_to_message(burn, self._epoch, self.get_namespace()))
             self._rejected_count[burn.sc] += 1
             self.published += 1
 
@@ -688,9 +690,9 @@ class PropagatorNode(Node):
 
     def _publish_status(self, state: str, message: str, error: bool = False) -> None:
         status = PropagatorStatus(state, self.t, self.end_s, self.published, message)
-        self._status_pub.publish(status_to_message(status, self._epoch, self.get_name(),
-                                                   error=error))
-        self._diagnostics_pub.publish(status_to_message(
+        publish_canonical(self._status_pub, status_to_message(status, self._epoch,
+                                                              self.get_name(), error=error))
+        publish_canonical(self._diagnostics_pub, status_to_message(
             status, self._epoch, self.get_name(), error=error,
             name=self.get_fully_qualified_name()))
         self._status_count += 1

@@ -39,6 +39,7 @@ from leo_dynamics.forces import DRAG_MODELS, ZONAL_DEGREES
 from leo_dynamics.nodes import (GRAPH_QOS, LATCHED_QOS, PROGRESS_QOS, horizon_topic,
                                 maneuver_topic, set_stamp, spin_main, stamp_ns,
                                 state_topic)
+from leo_dynamics.nodes.cdr import publish_canonical
 from leo_dynamics.nodes.parameters import Param, ParameterTable, declare
 from leo_dynamics.nodes.protocol import (HorizonDeclaration, Progress, horizon_to_message,
                                          progress_to_message, progress_topic)
@@ -199,7 +200,7 @@ class GuidanceNode(Node):
                 return
             outgoing.append((maneuver.sc, out))
         for sc, out in outgoing:
-            self._maneuver_pubs[sc].publish(out)
+            publish_canonical(self._maneuver_pubs[sc], out)
             self.sent[sc] += 1
         if t_s < self.end_s and plan.horizon_s < next_t:
             self._report_error(t_s, f'declared horizon t = {plan.horizon_s:.3f} s short of '
@@ -224,7 +225,8 @@ class GuidanceNode(Node):
     def _status(self, horizon_s: float, sample_s: float, error: str | None = None) -> None:
         declaration = HorizonDeclaration(self.controller_name, horizon_s, sample_s,
                                          dict(self.sent), error)
-        self._horizon_pub.publish(horizon_to_message(declaration, self._epoch, self.get_name()))
+        publish_canonical(self._horizon_pub,
+                          horizon_to_message(declaration, self._epoch, self.get_name()))
         self._declarations += 1
         self._publish_progress()
 
