@@ -34,7 +34,6 @@ import struct
 import subprocess
 import sys
 
-import numpy as np
 
 #: How long the run waits for the child's answer after the bag is closed [s]; the child
 #: then has at most the whole analysis left, which a 30-day run does in ~1.3 s.
@@ -214,7 +213,7 @@ def follow(path, builder, wait) -> None:
     from mcap.opcode import Opcode
     from mcap.records import Channel, Schema
     from .bag import _read_record_body
-    from .summary import chunk_body_records
+    from .summary import chunk_body_records, merged_offsets, message_index_offsets
     decompress = zstandard.ZstdDecompressor()
     wanted = set(builder.topics)
     schemas: dict[int, object] = {}
@@ -255,8 +254,7 @@ def follow(path, builder, wait) -> None:
             if chunk is not None and opcode != Opcode.MESSAGE_INDEX:
                 # Its message indexes all follow it: the chunk is whole.
                 builder.add_chunk(chunk_body_records(chunk, decompress, path),
-                                  {topic: np.sort(np.concatenate(parts))
-                                   for topic, parts in offsets.items()}, topic_schemas)
+                                  merged_offsets(offsets), topic_schemas)
                 chunk, offsets = None, {}
             if opcode == Opcode.SCHEMA:
                 schema = _read_record_body(Schema, body)
@@ -269,11 +267,10 @@ def follow(path, builder, wait) -> None:
             elif opcode == Opcode.CHUNK:
                 chunk = body
             elif opcode == Opcode.MESSAGE_INDEX:
-                (channel_id,) = struct.unpack_from('<H', body)
+                channel_id, found = message_index_offsets(body)
                 topic = channels.get(channel_id)
-                if topic is not None and len(body) > 6:
-                    pairs = np.frombuffer(body, dtype='<u8', offset=6).reshape(-1, 2)
-                    offsets.setdefault(topic, []).append(pairs[:, 1].astype(np.int64))
+                if topic is not None and found.size:
+                    offsets.setdefault(topic, []).append(found)
             elif opcode == Opcode.DATA_END:
                 return
 

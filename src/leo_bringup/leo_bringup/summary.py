@@ -571,16 +571,28 @@ def _indexed_chunks(info, topics):
             records = _chunk_records(f, index, decompress, info.path)
             by_topic = {}
             for cid, offset in ours:
-                f.seek(offset + 9 + 2)          # opcode, length; channel id
-                (size,) = struct.unpack('<I', f.read(4))
-                pairs = np.frombuffer(f.read(size), dtype='<u8').reshape(-1, 2)
-                if pairs.size:
-                    by_topic.setdefault(channels[cid], []).append(pairs[:, 1])
+                f.seek(offset + 1)              # after the opcode
+                (length,) = struct.unpack('<Q', f.read(8))
+                _cid, offsets = message_index_offsets(f.read(length))
+                if offsets.size:
+                    by_topic.setdefault(channels[cid], []).append(offsets)
             if by_topic:
-                # A topic on several channels (another writer's bag): its offsets merged, in
-                # file order.
-                yield records, {topic: np.sort(np.concatenate(parts))
-                                for topic, parts in by_topic.items()}
+                yield records, merged_offsets(by_topic)
+
+
+def message_index_offsets(body: bytes) -> tuple[int, np.ndarray]:
+    """(channel id, offsets (n,) int64 of its Message records in the chunk) of an MCAP
+    MessageIndex record's ``body``: the channel id (u16), the byte length of the records
+    (u32), then (log time, offset) u64 pairs."""
+    (channel_id,) = struct.unpack_from('<H', body)
+    pairs = np.frombuffer(body, dtype='<u8', offset=6).reshape(-1, 2)
+    return channel_id, pairs[:, 1].astype(np.int64)
+
+
+def merged_offsets(by_topic: Mapping[str, list]) -> dict:
+    """{topic: offsets (n,) in file order} of a chunk's {topic: [offsets of each of its
+    channels]} (a topic on several channels: another writer's bag)."""
+    return {topic: np.sort(np.concatenate(parts)) for topic, parts in by_topic.items()}
 
 
 def _chunk_records(f, index, decompress, path) -> bytes:

@@ -31,9 +31,10 @@ def canonical_cdr(message) -> bytes:
 
 
 def publish_canonical(publisher, message) -> None:
-    """Publish ``message`` as :func:`canonical_cdr` bytes (raising ``RCLError`` as
-    ``publish`` does; then :func:`leo_dynamics.nodes.publish_held_back` with the object)."""
-    publisher.handle.publish_raw(canonical_cdr(message))
+    """Publish ``message`` as :func:`canonical_cdr` bytes (through
+    :func:`leo_dynamics.nodes.raw_publish`, which raises ``RCLError`` as ``publish`` does)."""
+    from . import raw_publish
+    raw_publish(publisher)(canonical_cdr(message))
 
 
 def _align(out: bytearray, size: int) -> None:

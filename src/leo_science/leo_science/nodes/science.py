@@ -278,8 +278,8 @@ class ScienceNode(Node):
     def taken(self) -> int:
         """Complete steps received so far (processed, in the worker, or waiting for the next
         batch)."""
-        in_worker = self._worker.in_flight if self._worker is not None else 0
-        return self.processed + in_worker + len(self._complete)
+        return (self.processed + sum(batch.steps for batch in self._in_worker)
+                + len(self._complete))
 
     def summary(self) -> dict:
         """summary.json's ``science`` block, after processing every complete step (and
