@@ -233,8 +233,9 @@ def science_available() -> bool:
 HELPERS_VARIABLE = 'LEO_HELPERS'
 #: Shortest run [days] that starts the helper processes by default. Starting them costs
 #: about 0.8 s (their imports; the graph waits for the science worker's first answer); they
-#: save about 0.1 s a simulated day (benchmarks/results/processes.json: 30 days take 7.8 s
-#: with them, 9.8 s without), so they pay from about 9 days on.
+#: save about 0.11 s a simulated day, so they pay from about 7.4 days on
+#: (benchmarks/results/helpers.json: 1 day 1.16 s with them against 0.45 s, 10 days 2.94 s
+#: against 3.28 s, 30 days 7.56 s against 10.02 s); 10 leaves a margin for the noise.
 HELPERS_MIN_DAYS = 10.0
 
 
