@@ -307,6 +307,15 @@ _MAGIC = b'\x89MCAP0\r\n'
 #: Opcode, record length, channel id, sequence, log time, publish time (MCAP spec, Message).
 _MESSAGE = struct.Struct('<BQHIQQ')
 _MESSAGE_FIXED = _MESSAGE.size - 9
+
+
+@lru_cache(maxsize=None)
+def _message_dtype():
+    """The Message record's fixed fields as a packed little-endian numpy dtype
+    (BagWriter.write_batch; numpy is imported only by the writers that need it)."""
+    import numpy as np
+    return np.dtype([('opcode', 'u1'), ('length', '<u8'), ('channel', '<u2'),
+                     ('sequence', '<u4'), ('log_time', '<u8'), ('publish_time', '<u8')])
 #: A MessageIndex record's opcode, length, channel id and records' byte length.
 _MESSAGE_INDEX_HEAD = struct.Struct('<BQHI')
 
@@ -383,6 +392,10 @@ class BagWriter:
         return self.add_channel(topic, type_name, message_definition(type_name).encode(),
                                 {'offered_qos_profiles': qos_profiles_yaml(offered),
                                  'topic_type_hash': type_hash(type_name)})
+
+    def channel_id(self, topic: str) -> int:
+        """The channel id of a registered ``topic``."""
+        return self._channels[topic]
 
     def add_channel(self, topic: str, type_name: str, schema_data: bytes,
                     metadata: dict[str, str], *, schema_encoding: str = 'ros2msg',
@@ -464,6 +477,72 @@ class BagWriter:
             self.end_ns = log_time_ns
         if self._chunk_bytes >= self.chunk_size:
             self._close_chunk()
+
+    def write_batch(self, channel_ids, log_ns, messages: list) -> None:
+        """Append serialized messages of registered channels, in order: the same bytes as
+        :meth:`write` called for each (publish time = log time), the records built with
+        numpy. ``channel_ids`` (:meth:`add_topic`'s) and ``log_ns`` [ns] are arrays, one entry
+        per message."""
+        import numpy as np
+        n = len(messages)
+        if n == 0:
+            return
+        channel_ids = np.asarray(channel_ids, dtype=np.uint16)
+        log_ns = np.asarray(log_ns, dtype=np.int64)
+        if len(channel_ids) != n or len(log_ns) != n:
+            raise ValueError(f'write_batch: {n} messages, {len(channel_ids)} channel ids, '
+                             f'{len(log_ns)} log times; allowed: one of each per message')
+        sizes = np.fromiter(map(len, messages), dtype=np.int64, count=n) + _MESSAGE.size
+        ends = np.cumsum(sizes)          # the batch's bytes up to and including each message
+        start = 0
+        while start < n:
+            before = int(ends[start - 1]) if start else 0
+            # As write(): the chunk closes after the message that fills it.
+            stop = int(np.searchsorted(ends, before + self.chunk_size - self._chunk_bytes))
+            stop = min(max(stop, start) + 1, n)
+            self._append_records(channel_ids[start:stop], log_ns[start:stop],
+                                 messages[start:stop], sizes[start:stop])
+            if self._chunk_bytes >= self.chunk_size:
+                self._close_chunk()
+            start = stop
+
+    def _append_records(self, channel_ids, log_ns, messages: list, sizes) -> None:
+        """Message records of one chunk (write_batch's part of it)."""
+        import numpy as np
+        m = len(messages)
+        records = np.empty(m, dtype=_message_dtype())
+        records['opcode'] = 0x05
+        records['length'] = sizes - 9
+        records['channel'] = channel_ids
+        records['sequence'] = 0
+        records['log_time'] = log_ns
+        records['publish_time'] = log_ns
+        heads = records.tobytes()
+        size = _MESSAGE.size
+        parts: list = [None] * (2 * m)
+        parts[0::2] = [heads[i:i + size] for i in range(0, size * m, size)]
+        parts[1::2] = messages
+        offsets = self._chunk_bytes + np.concatenate(([0], np.cumsum(sizes[:-1])))
+        if not self._chunk_parts:
+            self._chunk_start, self._chunk_end = int(log_ns[0]), int(log_ns[0])
+        self._chunk_start = min(self._chunk_start, int(log_ns.min()))
+        self._chunk_end = max(self._chunk_end, int(log_ns.max()))
+        self._chunk_parts.extend(parts)
+        self._chunk_bytes += int(sizes.sum())
+        channels, first, counts = np.unique(channel_ids, return_index=True, return_counts=True)
+        for channel_id, count in zip(channels[np.argsort(first)].tolist(),
+                                     counts[np.argsort(first)].tolist()):
+            mine = channel_ids == channel_id
+            index = self._chunk_index.get(channel_id)
+            if index is None:
+                index = self._chunk_index[channel_id] = []
+            index.extend(np.column_stack((log_ns[mine], offsets[mine])).ravel().tolist())
+            self._channel_counts[channel_id] += count
+            self.counts[self._channel_records[channel_id - 1].topic] += count
+        self.message_count += m
+        low, high = int(log_ns.min()), int(log_ns.max())
+        self.start_ns = low if self.start_ns is None else min(self.start_ns, low)
+        self.end_ns = high if self.end_ns is None else max(self.end_ns, high)
 
     def _close_chunk(self) -> None:
         from mcap.data_stream import RecordBuilder

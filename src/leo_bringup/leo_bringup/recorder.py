@@ -44,7 +44,6 @@ samples with trailing padding that the same samples lack in one process.
 from __future__ import annotations
 
 import bisect
-import functools
 import importlib
 import struct
 import time
@@ -175,7 +174,6 @@ class RecorderNode(Node):
         self.exclude = set(exclude)
         self.initial_time_ns = initial_time_ns
         self.clock_ns: int | None = None
-        self.received = 0
         producers = dict(producers or {})
         self._claimed = {topic for claimed in producers.values() for topic in claimed}
         self._commanded = dict(commanded or {})
@@ -218,6 +216,11 @@ class RecorderNode(Node):
         return self._subscribed
 
     @property
+    def received(self) -> int:
+        """Messages received so far (of this formation), all topics together."""
+        return self.buffer.arrived_total
+
+    @property
     def complete(self) -> bool:
         """Every producer has reported its last message and all of them have arrived."""
         return self.buffer.complete
@@ -253,9 +256,9 @@ class RecorderNode(Node):
             # A MarkerArray: the stamp of its first element (after the sequence's length).
             callback = lambda data, topic=topic: self._on_first_element(topic, data)
         elif topic in self._claimed and topic != self.clock_topic and self._ordered:
-            # The per-message path: a partial (no Python frame of its own) with the topic's
-            # arrival count cell.
-            callback = functools.partial(self._on_data, topic, self.buffer.counter(topic))
+            # The per-message path: the buffer's queue of the topic, whose append is the whole
+            # callback (no Python frame; the stamps are read in bulk at the next release).
+            callback = self.buffer.queue(topic).append
         elif topic in self._claimed:
             callback = lambda data, topic=topic: self._on_stamped(topic, data)
         else:
@@ -309,18 +312,6 @@ class RecorderNode(Node):
 
     # --- arrivals -------------------------------------------------------------------------
     def _arrived(self) -> None:
-        self.received += 1
-        self._since_check += 1
-        if self._since_check >= self.CHECK_EVERY:
-            self._write_ready()
-
-    def _on_data(self, topic: str, cell: list, data: bytes) -> None:
-        # _on_stamped without the clock's bookkeeping, for the (most) topics that need none.
-        sec, nanosec = (_LITTLE if data[1] == 1 else _BIG)(data, 4)
-        ns = sec * 1_000_000_000 + nanosec
-        if not self.buffer.add(topic, data, ns, cell):
-            self._write(topic, data, ns)
-        self.received += 1
         self._since_check += 1
         if self._since_check >= self.CHECK_EVERY:
             self._write_ready()
@@ -430,11 +421,34 @@ class RecorderNode(Node):
 
     def _write_ready(self) -> None:
         self._since_check = 0
-        pending, write = self._pending_topics, self.writer.write
-        for topic, data, ns in self.buffer.release():
-            if topic in pending:
-                self.writer.add_topic(topic, *pending.pop(topic))
-            write(topic, data, ns)
+        self._write_released(self.buffer.release_batch())
+
+    def _write_released(self, batch) -> None:
+        """Write a released batch (:class:`~leo_bringup.reorder.Released`), registering each
+        new topic's channel just before its first message, as one message at a time would
+        (so the file's bytes do not depend on how the messages were batched)."""
+        import numpy as np
+        if not len(batch):
+            return
+        pending, writer = self._pending_topics, self.writer
+        index, n = batch.topic_index, len(batch)
+        new = [k for k, topic in enumerate(batch.topics) if topic in pending]
+        bounds = [0, n]
+        if new:
+            kinds, firsts = np.unique(index, return_index=True)
+            first_of = dict(zip(kinds.tolist(), firsts.tolist()))
+            bounds = sorted({0, n, *(first_of[k] for k in new)})
+        channel = np.zeros(len(batch.topics), dtype=np.uint16)
+        for k, topic in enumerate(batch.topics):
+            if topic not in pending:
+                channel[k] = writer.channel_id(topic)
+        for start, stop in zip(bounds, bounds[1:]):
+            k = int(index[start])
+            topic = batch.topics[k]
+            if topic in pending:     # its first message starts this part
+                channel[k] = writer.add_topic(topic, *pending.pop(topic))
+            writer.write_batch(channel[index[start:stop]], batch.log_ns[start:stop],
+                               batch.data[start:stop])
 
     def _on_timer(self) -> None:
         self._write_ready()
@@ -462,8 +476,7 @@ class RecorderNode(Node):
             for data in held:
                 self.buffer.push(topic, data, max(ns, self.buffer.released_ns))
             held.clear()
-        for topic, data, ns in self.buffer.drain():
-            self._write(topic, data, ns)
+        self._write_released(self.buffer.drain_batch())
         for topic in sorted(self._pending_topics):
             self.writer.add_topic(topic, *self._pending_topics[topic])
         self._pending_topics.clear()

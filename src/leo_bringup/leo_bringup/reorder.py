@@ -20,25 +20,119 @@ Messages of topics no producer claims (an external controller's) get the recorde
 log time and never hold the watermark back. A message that arrives below the watermark
 anyway (only possible from such a topic) is written at once: the bag stays valid, only its
 order is no longer strict there (``late`` counts them).
+
+Two ways in, one order out. :meth:`ReorderBuffer.add` takes one message with its log time
+(the recorder's topics that need a look at each message: burns, declarations, the clock).
+:meth:`ReorderBuffer.queue` hands out a list whose ``append`` is a stamped topic's whole
+subscription callback (no Python frame per message): its stamps are read in bulk, with numpy,
+whenever the buffer is looked at. :meth:`ReorderBuffer.release_batch` gives what can be
+written as one :class:`Released` batch, ordered by one ``numpy.lexsort``, for
+:meth:`leo_bringup.bag.BagWriter.write_batch`.
 """
 
 from __future__ import annotations
 
-import heapq
-import itertools
 from collections import deque
+from dataclasses import dataclass
 from typing import Iterable, Iterator, Mapping
+
+import numpy as np
 
 from leo_dynamics.protocol import DONE_NS, Progress
 
 #: Log time of a producer that has proven nothing yet.
 NOTHING_NS = -(2 ** 63)
 
+#: Bytes of a CDR encapsulation header: a stamp at offset 4 is a message's first field.
+HEADER_STAMP_OFFSET = 4
+
+
+def cdr_stamps_ns(messages: list, offset: int = HEADER_STAMP_OFFSET) -> np.ndarray:
+    """The stamps [ns] of serialized messages whose ``builtin_interfaces/Time`` (int32 sec,
+    uint32 nanosec) starts at byte ``offset``: at 4, a ``std_msgs/Header``'s or a
+    ``rosgraph_msgs/Clock``'s. Each message's byte order is its own CDR header's (byte 1: 1
+    little endian, 0 big), as ``struct.unpack_from`` per message would read them."""
+    n = len(messages)
+    if n == 0:
+        return np.empty(0, dtype=np.int64)
+    lengths = np.fromiter(map(len, messages), dtype=np.int64, count=n)
+    if int(lengths.min()) < offset + 8:
+        short = int(np.argmin(lengths))
+        raise ValueError(f'message of {int(lengths[short])} bytes: a stamp at byte {offset} '
+                         f'needs at least {offset + 8}')
+    flat = np.frombuffer(b''.join(messages), dtype=np.uint8)
+    if int(lengths.max()) == int(lengths.min()):     # one size (a topic of one fixed type)
+        rows = flat.reshape(n, int(lengths[0]))
+        stamp = rows[:, offset:offset + 8]
+        little = rows[:, 1] == 1
+    else:
+        starts = np.zeros(n, dtype=np.int64)
+        np.cumsum(lengths[:-1], out=starts[1:])
+        stamp = flat[(starts + offset)[:, None] + np.arange(8)]
+        little = flat[starts + 1] == 1
+    stamp = np.ascontiguousarray(stamp)
+    if little.all():
+        sec = stamp[:, :4].copy().view('<i4')[:, 0]
+        nanosec = stamp[:, 4:].copy().view('<u4')[:, 0]
+    else:
+        sec = np.where(little, stamp[:, :4].copy().view('<i4')[:, 0],
+                       stamp[:, :4].copy().view('>i4')[:, 0])
+        nanosec = np.where(little, stamp[:, 4:].copy().view('<u4')[:, 0],
+                           stamp[:, 4:].copy().view('>u4')[:, 0])
+    return sec.astype(np.int64) * 1_000_000_000 + nanosec.astype(np.int64)
+
+
+@dataclass
+class Released:
+    """Messages in the bag's order: ``data[i]`` of topic ``topics[topic_index[i]]`` at log
+    time ``log_ns[i]`` [ns]. ``topics`` is sorted."""
+    topics: list[str]
+    topic_index: np.ndarray
+    log_ns: np.ndarray
+    data: list
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def __iter__(self) -> Iterator[tuple[str, bytes, int]]:
+        topics = self.topics
+        return ((topics[k], data, ns) for k, data, ns in
+                zip(self.topic_index.tolist(), self.data, self.log_ns.tolist()))
+
+
+def _nothing() -> Released:
+    return Released([], np.empty(0, dtype=np.intp), np.empty(0, dtype=np.int64), [])
+
 
 class _Producer:
     def __init__(self):
         self.pending: deque[Progress] = deque()
         self.proven: Progress | None = None
+
+
+class _Held:
+    """One topic's messages: ``queue`` (arrived, stamps not yet read), then ``data`` (held,
+    in arrival order) with their log times, ``log_parts`` (arrays) followed by ``pushed``
+    (ints); ``arrived`` counts those no longer queued."""
+    __slots__ = ('queue', 'stamp_offset', 'arrived', 'log_parts', 'pushed', 'data')
+
+    def __init__(self):
+        self.queue: list | None = None
+        self.stamp_offset = HEADER_STAMP_OFFSET
+        self.arrived = [0]
+        self.log_parts: list[np.ndarray] = []
+        self.pushed: list[int] = []
+        self.data: list = []
+
+    def log_ns(self) -> np.ndarray:
+        """The held messages' log times [ns], as one array (kept as the only part)."""
+        if self.pushed:
+            self.log_parts.append(np.array(self.pushed, dtype=np.int64))
+            self.pushed = []
+        if len(self.log_parts) != 1:
+            self.log_parts = [np.concatenate(self.log_parts) if self.log_parts
+                              else np.empty(0, dtype=np.int64)]
+        return self.log_parts[0]
 
 
 class ReorderBuffer:
@@ -57,11 +151,8 @@ class ReorderBuffer:
     def __init__(self, producers: Iterable[str] = (), settling: str | None = None):
         self._producers = {name: _Producer() for name in producers}
         self._settling = settling
-        self._heap: list[tuple[int, str, int, bytes]] = []
-        self._seq = itertools.count()
-        # Messages arrived per topic, each a one-element list (a cell the recorder's
-        # callbacks bump without a dict look-up).
-        self._cells: dict[str, list[int]] = {}
+        self._topics: dict[str, _Held] = {}
+        self._queued: list[tuple[str, _Held]] = []
         self._commanded: dict[str, list[int]] = {}
         #: Everything below this log time has been released [ns].
         self.released_ns = NOTHING_NS
@@ -72,25 +163,66 @@ class ReorderBuffer:
         self.peak = 0
 
     def __len__(self) -> int:
-        return len(self._heap)
+        return sum(len(h.data) + (len(h.queue) if h.queue is not None else 0)
+                   for h in self._topics.values())
+
+    def _held(self, topic: str) -> _Held:
+        held = self._topics.get(topic)
+        if held is None:
+            held = self._topics[topic] = _Held()
+        return held
+
+    def _arrived(self, held: _Held) -> int:
+        return held.arrived[0] + (len(held.queue) if held.queue is not None else 0)
 
     @property
     def arrived(self) -> dict[str, int]:
         """Messages arrived per topic."""
-        return {topic: cell[0] for topic, cell in self._cells.items()}
+        return {topic: self._arrived(held) for topic, held in self._topics.items()}
+
+    @property
+    def arrived_total(self) -> int:
+        """Messages arrived, all topics together."""
+        return sum(self._arrived(held) for held in self._topics.values())
 
     def counter(self, topic: str) -> list[int]:
         """The arrival count cell of ``topic`` (``[n]``) for :meth:`add`."""
-        cell = self._cells.get(topic)
-        if cell is None:
-            cell = self._cells[topic] = [0]
-        return cell
+        return self._held(topic).arrived
 
     # --- input --------------------------------------------------------------------------
+    def queue(self, topic: str, stamp_offset: int = HEADER_STAMP_OFFSET) -> list:
+        """The list to append each arriving message of ``topic`` to (its CDR bytes, in
+        arrival order; nothing else to call): its log time is the stamp at byte
+        ``stamp_offset`` (:func:`cdr_stamps_ns`), read when the buffer is next looked at. A
+        message that turns out to lie below what has been released is counted ``late`` and
+        written with the next release."""
+        held = self._held(topic)
+        if held.queue is None:
+            held.queue = []
+            held.stamp_offset = int(stamp_offset)
+            self._queued.append((topic, held))
+        return held.queue
+
+    def _absorb(self) -> None:
+        """Read the stamps of the queued messages; hold them."""
+        for _topic, held in self._queued:
+            queue = held.queue
+            if not queue:
+                continue
+            items = queue[:]
+            del queue[:len(items)]
+            stamps = cdr_stamps_ns(items, held.stamp_offset)
+            self.late += int(np.count_nonzero(stamps < self.released_ns))
+            held.arrived[0] += len(items)
+            if held.pushed:
+                held.log_ns()
+            held.log_parts.append(stamps)
+            held.data.extend(items)
+
     def arrive(self, topic: str) -> None:
         """Count a message of ``topic`` as arrived (call once per message, in arrival
         order; :meth:`add` does it too)."""
-        self.counter(topic)[0] += 1
+        self._held(topic).arrived[0] += 1
 
     def push(self, topic: str, data: bytes, log_ns: int) -> bool:
         """Buffer a message already counted by :meth:`arrive`; returns False (and buffers
@@ -98,18 +230,18 @@ class ReorderBuffer:
         if log_ns < self.released_ns:
             self.late += 1
             return False
-        heapq.heappush(self._heap, (log_ns, topic, next(self._seq), data))
+        held = self._held(topic)
+        if held.queue:           # (a queued topic pushed to: keep the arrival order)
+            self._absorb()
+        held.pushed.append(log_ns)
+        held.data.append(data)
         return True
 
     def add(self, topic: str, data: bytes, log_ns: int, cell: list[int] | None = None) -> bool:
-        """:meth:`arrive` and :meth:`push` (``cell``: the topic's :meth:`counter`, which
-        saves a look-up on the recorder's per-message path)."""
-        (cell or self.counter(topic))[0] += 1
-        if log_ns < self.released_ns:
-            self.late += 1
-            return False
-        heapq.heappush(self._heap, (log_ns, topic, next(self._seq), data))
-        return True
+        """:meth:`arrive` and :meth:`push` (``cell``: the topic's :meth:`counter`, unused
+        now, kept for callers that pass it)."""
+        self.arrive(topic)
+        return self.push(topic, data, log_ns)
 
     def report(self, progress: Progress) -> None:
         """A producer's progress report (reports of one producer arrive in order; unknown
@@ -124,11 +256,11 @@ class ReorderBuffer:
 
     # --- proof ----------------------------------------------------------------------------
     def _prove(self) -> None:
-        cells = self._cells
+        topics = self._topics
         for producer in self._producers.values():
             pending = producer.pending
-            while pending and all(cells.get(topic, (0,))[0] >= n
-                                  for topic, n in pending[0].counts.items()):
+            while pending and all(topic in topics and self._arrived(topics[topic]) >= n
+                                  for topic, n in pending[0].counts.items() if n > 0):
                 producer.proven = pending.popleft()
 
     def watermark_ns(self) -> int:
@@ -154,35 +286,82 @@ class ReorderBuffer:
         return all(p.proven is not None and p.proven.done for p in self._producers.values())
 
     # --- output ---------------------------------------------------------------------------
-    def release(self) -> Iterator[tuple[str, bytes, int]]:
-        """``(topic, data, log_ns)`` of every buffered message below the watermark, in order."""
+    def _take(self, limit: int | None) -> Released:
+        """Every held message below ``limit`` [ns] (None: all), in the bag's order."""
+        self._absorb()
+        taken = []
+        for topic, held in self._topics.items():
+            if not held.data:
+                continue
+            log_ns = held.log_ns()
+            if limit is None:
+                k = len(log_ns)
+            else:
+                below = log_ns < limit
+                k = int(np.count_nonzero(below))
+                if k == 0:
+                    continue
+                if not below[:k].all():      # not a prefix (stamps out of arrival order)
+                    keep = np.flatnonzero(~below).tolist()
+                    chosen = np.flatnonzero(below).tolist()
+                    data = held.data
+                    taken.append((topic, log_ns[below], [data[i] for i in chosen]))
+                    held.data = [data[i] for i in keep]
+                    held.log_parts = [log_ns[~below]]
+                    continue
+            taken.append((topic, log_ns[:k], held.data[:k]))
+            del held.data[:k]
+            held.log_parts = [log_ns[k:]]
+        if not taken:
+            return _nothing()
+        taken.sort(key=lambda part: part[0])
+        log_ns = np.concatenate([part[1] for part in taken])
+        rank = np.concatenate([np.full(len(part[1]), k, dtype=np.intp)
+                               for k, part in enumerate(taken)])
+        arrival = np.concatenate([np.arange(len(part[1])) for part in taken])
+        data = [message for part in taken for message in part[2]]
+        # The bag's order: log time, then topic name, then arrival order within the topic.
+        order = np.lexsort((arrival, rank, log_ns))
+        return Released([part[0] for part in taken], rank[order], log_ns[order],
+                        [data[i] for i in order.tolist()])
+
+    def release_batch(self) -> Released:
+        """Every buffered message below the watermark, in order (nothing while the watermark
+        has not moved: a queued late message waits for the next move, or the drain)."""
         limit = self.watermark_ns()
-        heap = self._heap
-        self.peak = max(self.peak, len(heap))     # (the most held at a release)
-        while heap and heap[0][0] < limit:
-            log_ns, topic, _seq, data = heapq.heappop(heap)
-            yield topic, data, log_ns
+        if self._producers and limit <= self.released_ns:
+            return _nothing()
+        self._absorb()
+        self.peak = max(self.peak, len(self))     # (the most held at a release)
+        out = self._take(limit)
         if self._producers:    # without any, nothing is ever late
             self.released_ns = max(self.released_ns, limit)
+        return out
+
+    def release(self) -> Iterator[tuple[str, bytes, int]]:
+        """``(topic, data, log_ns)`` of every buffered message below the watermark, in order."""
+        return iter(self.release_batch())
+
+    def drain_batch(self) -> Released:
+        """Everything buffered, in order (the run is over)."""
+        return self._take(None)
 
     def drain(self) -> Iterator[tuple[str, bytes, int]]:
         """Everything buffered, in order (the run is over)."""
-        heap = self._heap
-        while heap:
-            log_ns, topic, _seq, data = heapq.heappop(heap)
-            yield topic, data, log_ns
+        return iter(self.drain_batch())
 
     def missing(self) -> Mapping[str, dict[str, int]]:
         """Per producer, the topics its latest report counts more messages on than have
         arrived (for the error when a run ends with messages lost)."""
         out = {}
+        arrived = self.arrived
         for name, producer in self._producers.items():
             last = producer.pending[-1] if producer.pending else producer.proven
             if last is None:
                 out[name] = {'(no progress report)': 1}
                 continue
-            short = {t: n - self.arrived.get(t, 0) for t, n in last.counts.items()
-                     if self.arrived.get(t, 0) < n}
+            short = {t: n - arrived.get(t, 0) for t, n in last.counts.items()
+                     if arrived.get(t, 0) < n}
             if short or not last.done:
                 out[name] = short or {'(not done)': 0}
         return out

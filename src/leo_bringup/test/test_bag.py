@@ -344,3 +344,46 @@ def test_message_index_records_are_what_mcap_writes(tmp_path):
     pairs = _u64_array(flat).tobytes()
     assert _MESSAGE_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + len(pairs), 3, len(pairs)) + pairs \
         == builder.end()
+
+
+@pytest.mark.parametrize('chunk_size', [700, 4096, 1 << 20])
+def test_write_batch_gives_the_bytes_of_one_write_per_message(tmp_path, chunk_size):
+    # write_batch builds the Message records with numpy and closes chunks where write()
+    # would: the same messages, cut into batches at random, must give the same file.
+    import random
+    rng = random.Random(chunk_size)
+    topics = ['/a', '/b', '/clock']
+    messages, t = [], EPOCH_NS
+    for _ in range(3000):
+        t += rng.choice((0, 0, 5, 1000))
+        messages.append((rng.choice(topics), rng.randbytes(rng.randint(12, 300)),
+                         t - rng.choice((0, 0, 3))))
+    paths = []
+    for name in ('one', 'batch'):
+        (tmp_path / name).mkdir()
+        paths.append(tmp_path / name / 'run.mcap')
+    one, batch = BagWriter(paths[0], chunk_size=chunk_size), BagWriter(paths[1],
+                                                                         chunk_size=chunk_size)
+    for writer in (one, batch):
+        for topic in topics:
+            writer.add_topic(topic, 'std_msgs/msg/String')
+    for topic, data, ns in messages:
+        one.write(topic, data, ns)
+    i = 0
+    while i < len(messages):
+        part = messages[i:i + rng.randint(1, 400)]
+        i += len(part)
+        batch.write_batch([batch.channel_id(p[0]) for p in part], [p[2] for p in part],
+                          [p[1] for p in part])
+    one.close()
+    batch.close()
+    assert one.counts == batch.counts and batch.message_count == len(messages)
+    assert paths[0].read_bytes() == paths[1].read_bytes()
+
+
+def test_write_batch_names_mismatched_lengths(tmp_path):
+    writer = BagWriter(tmp_path / 'run.mcap')
+    channel = writer.add_topic('/a', 'std_msgs/msg/String')
+    with pytest.raises(ValueError, match='write_batch: 2 messages, 1 channel ids'):
+        writer.write_batch([channel], [EPOCH_NS, EPOCH_NS], [b'x' * 12, b'y' * 12])
+    writer.close()

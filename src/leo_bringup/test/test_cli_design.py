@@ -142,6 +142,25 @@ def test_bad_input_writes_no_scenario(run_cli, tmp_path):
     assert status == 2 and not target.exists()
 
 
+def _assert_same_document(got, want, where='scenario'):
+    """Equal structure and text; numbers equal to 1e-12 relative (1e-12 absolute near 0).
+    The design is an iterative solve whose last digits differ between CPUs (numpy's SIMD
+    paths and libm differ: 7591.607677018722 against ...712 km was seen on an AMD host); a
+    real change of the design moves them by far more."""
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and got.keys() == want.keys(), where
+        for key in want:
+            _assert_same_document(got[key], want[key], f'{where}.{key}')
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), where
+        for k, (a, b) in enumerate(zip(got, want)):
+            _assert_same_document(a, b, f'{where}[{k}]')
+    elif isinstance(want, float) and not isinstance(want, bool):
+        assert got == pytest.approx(want, rel=1e-12, abs=1e-12), where
+    else:
+        assert got == want, where
+
+
 @pytest.mark.parametrize('scenario, controller', [('sun-synchronous', 'chao'),
                                                   ('critical', 'none')])
 def test_shipped_scenarios_are_the_paper_design(run_cli, tmp_path, scenario, controller):
@@ -155,7 +174,7 @@ def test_shipped_scenarios_are_the_paper_design(run_cli, tmp_path, scenario, con
                               '--controller', controller, '--write-scenario', str(target)])
     assert status == 0, err
     shipped = REPO / 'ros_ws' / 'scenarios' / f'{scenario}.yaml'
-    assert yaml.safe_load(target.read_text()) == yaml.safe_load(shipped.read_text())
+    _assert_same_document(yaml.safe_load(target.read_text()), yaml.safe_load(shipped.read_text()))
     doc = yaml.safe_load(shipped.read_text())
     assert doc['epoch'] == '2000-01-01T00:00:00Z' and doc['controller']['name'] == controller
     assert doc['output_step_s'] == 60.0 and doc['duration_days'] == 1.0

@@ -321,3 +321,19 @@ def test_pre_serialized_odometry_is_the_canonical_cdr():
         assert bytes(store.serialize_cdr(decoded, 'nav_msgs/msg/Odometry')) == data
     clock = deserialize_message(clock_cdr(946684800 * 10 ** 9 + 42), Clock)
     assert (clock.clock.sec, clock.clock.nanosec) == (946684800, 42)
+
+
+def test_batched_odometry_and_clocks_are_the_one_at_a_time_bytes():
+    # The propagator builds a batch's messages in one numpy array (fill_many, clock_messages):
+    # they must be, byte for byte, what fill and clock_cdr give one sample at a time.
+    import numpy as np
+    from leo_dynamics.nodes import clock_cdr
+    from leo_dynamics.nodes.propagator import _OdometryCdr, cdr_stamps, clock_messages
+    rng = np.random.default_rng(3)
+    ns = [946684800 * 10 ** 9 + k * 60_000_000_123 for k in range(37)] + [0, 2 ** 31 * 10 ** 9 - 1]
+    rows = rng.normal(0.0, 7.0e6, size=(len(ns), 6))
+    stamps = cdr_stamps(ns)
+    template = _OdometryCdr('eci', 'a_long_spacecraft_name')
+    assert template.fill_many(stamps, rows) == [
+        template.fill(t // 10 ** 9, t % 10 ** 9, row) for t, row in zip(ns, rows.tolist())]
+    assert clock_messages(stamps) == [clock_cdr(t) for t in ns]

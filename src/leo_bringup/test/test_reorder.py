@@ -4,11 +4,14 @@ it writes must be the bag's order, and it must never write a message before an e
 that can still come."""
 
 import random
+import struct
+
+import pytest
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from leo_bringup.reorder import NOTHING_NS, ReorderBuffer
+from leo_bringup.reorder import NOTHING_NS, ReorderBuffer, cdr_stamps_ns
 from leo_dynamics.protocol import DONE_NS, Progress
 
 TOPICS = {'prop': ('/clock', '/formation/a/state', '/propagator/status'),
@@ -113,3 +116,63 @@ def test_missing_names_the_topics_short_of_their_counts():
     buffer.report(Progress('prop', {'/clock': 3}, DONE_NS))
     buffer.add('/clock', b'', 0)
     assert buffer.missing() == {'prop': {'/clock': 2}, 'sci': {'(no progress report)': 1}}
+
+
+def _stamped(log_ns: int, payload: str, little: bool = True) -> bytes:
+    """A CDR message whose first field is a builtin_interfaces/Time (as a Header's stamp)."""
+    sec, nanosec = divmod(log_ns, 1_000_000_000)
+    head = b'\x00\x01\x00\x00' if little else b'\x00\x00\x00\x00'
+    return head + struct.pack('<iI' if little else '>iI', sec, nanosec) + payload.encode()
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2 ** 32 - 1), steps=st.integers(1, 12))
+def test_queued_topics_come_out_in_the_same_order_as_added_ones(seed, steps):
+    # The recorder appends most topics' messages to queue() lists, stamps unread; the rest
+    # go through add(). Whatever the mix and the arrival order, the output is the bag order.
+    rng = random.Random(seed)
+    streams, reports = _publish(rng, steps)
+    buffer = ReorderBuffer(TOPICS)
+    queued = {topic: buffer.queue(topic) for topic in streams if rng.random() < 0.6}
+    written, arrived = [], []
+    for (kind, name), item in _arrivals(rng, streams, reports):
+        if kind == 'msg':
+            log, payload = item
+            arrived.append((log, name, payload))
+            data = _stamped(log, payload)
+            if name in queued:
+                queued[name].append(data)
+            else:
+                assert buffer.add(name, data, log)
+        else:
+            buffer.report(item)
+        written += [(log, topic, data[12:].decode()) for topic, data, log in buffer.release()]
+    assert buffer.complete and len(buffer) == 0 and buffer.late == 0
+    expected = sorted(arrived, key=lambda m: (m[0], m[1], int(m[2].split('#')[1])))
+    assert written == expected
+
+
+def test_cdr_stamps_are_each_messages_own_byte_order_and_size():
+    # Against struct per message: mixed sizes, both byte orders, an offset other than 4.
+    rng = random.Random(7)
+    times = [rng.randrange(0, 2 ** 31 * 10 ** 9) for _ in range(50)]
+    messages = [_stamped(t, 'x' * rng.randint(0, 40), little=rng.random() < 0.7) for t in times]
+    assert cdr_stamps_ns(messages).tolist() == times
+    same_size = [_stamped(t, 'abc') for t in times]
+    assert cdr_stamps_ns(same_size).tolist() == times
+    shifted = [m[:4] + b'\x07' * 4 + m[4:] for m in same_size]
+    assert cdr_stamps_ns(shifted, offset=8).tolist() == times
+    assert cdr_stamps_ns([]).tolist() == []
+    with pytest.raises(ValueError, match='message of 9 bytes: a stamp at byte 4 needs'):
+        cdr_stamps_ns([b'\x00\x01\x00\x00' + b'\x00' * 5])
+
+
+def test_a_queued_message_below_the_watermark_is_late_and_still_written():
+    buffer = ReorderBuffer({'prop': ('/s',)})
+    queue = buffer.queue('/s')
+    buffer.report(Progress('prop', {}, 500))
+    assert list(buffer.release()) == []
+    queue.append(_stamped(100, 'late'))
+    buffer.report(Progress('prop', {'/s': 1}, 600))
+    assert [(t, ns) for t, _d, ns in buffer.release()] == [('/s', 100)]
+    assert buffer.late == 1 and len(buffer) == 0 and buffer.arrived == {'/s': 1}

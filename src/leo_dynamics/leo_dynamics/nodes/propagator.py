@@ -225,6 +225,46 @@ class _OdometryCdr:
         struct.pack_into('<3d', buf, self.velocity_offset, row[3], row[4], row[5])
         return bytes(buf)
 
+    def fill_many(self, stamps: np.ndarray, rows) -> list[bytes]:
+        """:meth:`fill` for n samples at once (the same bytes), built in one numpy array.
+
+        ``stamps``: shape (n, 8) uint8, each sample's stamp as CDR writes it (int32 sec,
+        uint32 nanosec, little endian; :func:`cdr_stamps`); ``rows``: shape (n, 6),
+        position [m] and velocity [m/s].
+        """
+        rows = np.asarray(rows, dtype='<f8')
+        n, size = len(rows), len(self.buffer)
+        out = np.empty((n, size), dtype=np.uint8)
+        out[:] = np.frombuffer(self.buffer, dtype=np.uint8)
+        out[:, 4:12] = stamps
+        p, v = self.position_offset, self.velocity_offset
+        out[:, p:p + 24] = np.ascontiguousarray(rows[:, :3]).view(np.uint8)
+        out[:, v:v + 24] = np.ascontiguousarray(rows[:, 3:]).view(np.uint8)
+        blob = out.tobytes()
+        return [blob[i:i + size] for i in range(0, n * size, size)]
+
+
+def cdr_stamps(ns) -> np.ndarray:
+    """Stamps [ns since the Unix epoch] as CDR writes a ``builtin_interfaces/Time``: shape
+    (n, 8) uint8, int32 sec then uint32 nanosec, little endian (``divmod`` by 1e9, as
+    :func:`leo_dynamics.nodes.clock_cdr`)."""
+    ns = np.asarray(ns, dtype=np.int64)
+    fields = np.empty((len(ns), 2), dtype='<u4')
+    fields[:, 0] = (ns // 1_000_000_000).astype('<i4').view('<u4')
+    fields[:, 1] = ns % 1_000_000_000
+    return fields.view(np.uint8).reshape(len(ns), 8)
+
+
+def clock_messages(stamps: np.ndarray) -> list[bytes]:
+    """Serialized rosgraph_msgs/Clock messages (:func:`leo_dynamics.nodes.clock_cdr`'s bytes)
+    of :func:`cdr_stamps` rows."""
+    n = len(stamps)
+    out = np.empty((n, 12), dtype=np.uint8)
+    out[:, :4] = np.frombuffer(b'\x00\x01\x00\x00', dtype=np.uint8)
+    out[:, 4:] = stamps
+    blob = out.tobytes()
+    return [blob[i:i + 12] for i in range(0, 12 * n, 12)]
+
 
 
 
@@ -394,7 +434,7 @@ class PropagatorNode(Node):
             return
         self.started = True
         self._publish_status('running', 'running')
-        self._publish_sample(self._stepper.t, self._propagator.states)
+        self._publish_samples([self._stepper.t], [self._propagator.states])
         if self._stepper.done:
             self._finish()
             return
@@ -470,15 +510,37 @@ class PropagatorNode(Node):
         self._stepper.commit(span)
 
     def _publish_samples(self, times, samples) -> None:
-        # The relative states of the whole batch in one vectorised call.
-        relative = None
-        if self._relative and len(times):
-            samples = np.asarray(samples)
+        """Publish output samples (``samples[j]``: every spacecraft's state at ``times[j]``):
+        per sample the clock, the states, the relative states. The batch's messages are
+        built at once (:meth:`_OdometryCdr.fill_many`), the relative states in one call."""
+        n = len(times)
+        if n == 0:
+            return
+        times = [float(t_s) for t_s in times]
+        unix_ns = self._epoch.unix_ns
+        stamps = cdr_stamps([unix_ns(t_s) for t_s in times])
+        samples = np.asarray(samples, dtype=float)
+        streams = [(self._clock_pub, self._clock_send, clock_messages(stamps))]
+        for k, (pub, send, template) in enumerate(zip(self._state_pubs, self._state_sends,
+                                                      self._odom)):
+            streams.append((pub, send, template.fill_many(stamps, samples[:, k])))
+        if self._relative:
             relative = relative_state_rtn(samples[:, self._relative_index],
                                           samples[:, self._relative_others])
-        for j, t_s in enumerate(times):
-            self._publish_sample(float(t_s), samples[j],
-                                 None if relative is None else relative[j])
+            for r, ((_k, pub, template), send) in enumerate(zip(self._relative,
+                                                                 self._relative_sends)):
+                streams.append((pub, send, template.fill_many(stamps, relative[:, r])))
+        for j in range(n):
+            for pub, send, messages in streams:
+                data = messages[j]
+                try:
+                    send(data)
+                except _rclpy.RCLError:     # a reader in another process lags: wait for it
+                    self.held_back_s += publish_held_back(pub, data)
+        self.published += n * len(streams)
+        self._clocks += n
+        self._samples += n
+        self.t = times[-1]
 
     def _apply(self, burn) -> None:
         prop = self._propagator
@@ -506,34 +568,6 @@ class PropagatorNode(Node):
             self.held_back_s += publish_held_back(self._clock_pub, data)
         self.published += 1
         self._clocks += 1
-
-    def _publish_sample(self, t_s: float, states, relative=None) -> None:
-        ns = self._epoch.unix_ns(t_s)
-        sec, nanosec = divmod(ns, 1_000_000_000)
-        self._publish_clock(ns)
-        for pub, send, template, row in zip(self._state_pubs, self._state_sends, self._odom,
-                                            states.tolist()):
-            data = template.fill(sec, nanosec, row)
-            try:
-                send(data)
-            except _rclpy.RCLError:     # a reader in another process lags: wait for it
-                self.held_back_s += publish_held_back(pub, data)
-        self.published += len(self._state_pubs)
-        if self._relative:
-            if relative is None:
-                states = np.asarray(states)
-                relative = relative_state_rtn(states[self._relative_index],
-                                              states[self._relative_others])
-            for (_k, pub, template), send, row in zip(self._relative, self._relative_sends,
-                                                      relative.tolist()):
-                data = template.fill(sec, nanosec, row)
-                try:
-                    send(data)
-                except _rclpy.RCLError:
-                    self.held_back_s += publish_held_back(pub, data)
-            self.published += len(self._relative)
-        self._samples += 1
-        self.t = t_s
 
     @property
     def samples_published(self) -> int:
