@@ -38,49 +38,11 @@ from typing import Iterable, Iterator, Mapping
 
 import numpy as np
 
+from leo_dynamics.nodes.cdr import HEADER_STAMP_OFFSET, cdr_stamps_ns
 from leo_dynamics.protocol import DONE_NS, Progress
 
 #: Log time of a producer that has proven nothing yet.
 NOTHING_NS = -(2 ** 63)
-
-#: Bytes of a CDR encapsulation header: a stamp at offset 4 is a message's first field.
-HEADER_STAMP_OFFSET = 4
-
-
-def cdr_stamps_ns(messages: list, offset: int = HEADER_STAMP_OFFSET) -> np.ndarray:
-    """The stamps [ns] of serialized messages whose ``builtin_interfaces/Time`` (int32 sec,
-    uint32 nanosec) starts at byte ``offset``: at 4, a ``std_msgs/Header``'s or a
-    ``rosgraph_msgs/Clock``'s. Each message's byte order is its own CDR header's (byte 1: 1
-    little endian, 0 big), as ``struct.unpack_from`` per message would read them."""
-    n = len(messages)
-    if n == 0:
-        return np.empty(0, dtype=np.int64)
-    lengths = np.fromiter(map(len, messages), dtype=np.int64, count=n)
-    if int(lengths.min()) < offset + 8:
-        short = int(np.argmin(lengths))
-        raise ValueError(f'message of {int(lengths[short])} bytes: a stamp at byte {offset} '
-                         f'needs at least {offset + 8}')
-    flat = np.frombuffer(b''.join(messages), dtype=np.uint8)
-    if int(lengths.max()) == int(lengths.min()):     # one size (a topic of one fixed type)
-        rows = flat.reshape(n, int(lengths[0]))
-        stamp = rows[:, offset:offset + 8]
-        little = rows[:, 1] == 1
-    else:
-        starts = np.zeros(n, dtype=np.int64)
-        np.cumsum(lengths[:-1], out=starts[1:])
-        stamp = flat[(starts + offset)[:, None] + np.arange(8)]
-        little = flat[starts + 1] == 1
-    stamp = np.ascontiguousarray(stamp)
-    if little.all():
-        sec = stamp[:, :4].copy().view('<i4')[:, 0]
-        nanosec = stamp[:, 4:].copy().view('<u4')[:, 0]
-    else:
-        sec = np.where(little, stamp[:, :4].copy().view('<i4')[:, 0],
-                       stamp[:, :4].copy().view('>i4')[:, 0])
-        nanosec = np.where(little, stamp[:, 4:].copy().view('<u4')[:, 0],
-                           stamp[:, 4:].copy().view('>u4')[:, 0])
-    return sec.astype(np.int64) * 1_000_000_000 + nanosec.astype(np.int64)
-
 
 @dataclass
 class Released:

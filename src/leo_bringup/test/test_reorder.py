@@ -11,7 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from leo_bringup.reorder import NOTHING_NS, ReorderBuffer, cdr_stamps_ns
+from leo_bringup.reorder import NOTHING_NS, ReorderBuffer
+from leo_dynamics.nodes.cdr import cdr_stamps_ns
 from leo_dynamics.protocol import DONE_NS, Progress
 
 TOPICS = {'prop': ('/clock', '/formation/a/state', '/propagator/status'),

@@ -12,7 +12,8 @@ from sensor_msgs.msg import JointState
 
 from leo_science.nodes._cdr import (JointStateWriter, StampedTripleWriter, diagnostic_array,
                                     odometry_stamp_and_position,
-                                    odometry_stamp_position_velocity)
+                                    odometry_stamp_position_velocity,
+                                    odometry_stamps_positions_velocities)
 from leo_science.records import TARGET_NAMES, angle_names, flux_names
 
 
@@ -176,3 +177,31 @@ def test_joint_state_writer_batches_are_its_single_records_byte_for_byte(frame, 
     assert writer.serialize_many(stamps[:0], values[:0]) == []
     with pytest.raises(struct.error):
         writer.serialize_many([2 ** 31 * 1_000_000_000], values[:1])
+
+
+def _odometry(k: int, frame: str, child: str) -> bytes:
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 946684800 + 60 * k, 7 * k
+    msg.header.frame_id, msg.child_frame_id = frame, child
+    p, v = msg.pose.pose.position, msg.twist.twist.linear
+    p.x, p.y, p.z = 7.0e6 + k / 3, -1.5e6 * k, math.pi * k
+    v.x, v.y, v.z = -1.0e3 / (k + 1), 7.5e3, math.e * k
+    msg.pose.covariance[35] = 99.0
+    return serialize_message(msg)
+
+
+@pytest.mark.parametrize('names', [[('eci', 'leo1')] * 5,                 # one layout: numpy
+                                   [('eci', 'leo1'), ('eci', 'leo2')] * 3,  # same size
+                                   [('eci', 'leo1'), ('a' * 7, 'b' * 8)] * 2])
+def test_many_odometries_read_as_one_at_a_time(names):
+    # The science node reads a batch of state messages at once; it must read the same
+    # values, bit for bit, as the one-message readers, whatever the frame names.
+    raws = [_odometry(k, *pair) for k, pair in enumerate(names)]
+    stamps, positions, velocities = odometry_stamps_positions_velocities(raws, velocities=True)
+    one = [odometry_stamp_position_velocity(raw) for raw in raws]
+    assert stamps.tolist() == [o[0] for o in one]
+    assert positions.tolist() == [list(o[1]) for o in one]
+    assert velocities.tolist() == [list(o[2]) for o in one]
+    assert odometry_stamps_positions_velocities(raws)[2] is None
+    empty = odometry_stamps_positions_velocities([], velocities=True)
+    assert [a.shape for a in empty] == [(0,), (0, 3), (0, 3)]

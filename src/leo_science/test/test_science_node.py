@@ -169,13 +169,15 @@ def test_pending_steps_enter_the_summary_even_after_shutdown(ros_context, table4
                        parameter_overrides=[Parameter('batch_steps', value=100),
                                             Parameter('surfaces', value=['lambertian'])])
     clock = node.processor.clock
+    # As the executor delivers them: each state topic's subscription callback.
+    deliver = {sub.topic_name: sub.callback for sub in node.subscriptions}
     for k in range(t.size):
         for sc in NAMES if k < 2 else NAMES[:3]:  # the last step stays incomplete
             msg = Odometry()
             set_stamp(msg.header.stamp, clock.unix_ns(t[k]))
             msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = \
                 (float(v) for v in states[sc][k, :3])
-            node._on_state(sc, serialize_message(msg))
+            deliver[f'/formation/{sc}/state'](serialize_message(msg))
     assert node.processed == 0  # buffered: batch not full, timer not spun
     rclpy.try_shutdown(context=ros_context)
     assert node.summary()['steps'] == 2 and node.processed == 2 and node.published == 0

@@ -51,6 +51,44 @@ def odometry_stamp_position_velocity(raw: bytes) -> tuple[int, tuple, tuple]:
     return stamp, position, velocity
 
 
+def odometry_stamps_positions_velocities(raws: list, velocities: bool = False):
+    """:func:`odometry_stamp_and_position` (and with ``velocities`` the twist's linear
+    velocity, :func:`odometry_stamp_position_velocity`) of many serialized Odometry messages at
+    once: (stamps [ns] int64 (n,), positions [m] (n, 3), velocities [m/s] (n, 3) or None).
+
+    Messages of one topic share their frame names, so their layout: then numpy reads the
+    fields of every row; messages that differ in size, byte order or frame names are read one
+    by one.
+    """
+    n = len(raws)
+    if n == 0:
+        return (np.empty(0, dtype=np.int64), np.empty((0, 3)),
+                np.empty((0, 3)) if velocities else None)
+    size = len(raws[0])
+    _order, _body, _stamp, offset = _odometry_pose(raws[0])
+    position = 4 + offset                     # of pose.pose.position in the message
+    velocity = position + (3 + 4 + 36) * 8   # twist.twist.linear (see above)
+    rows = None
+    if all(len(raw) == size for raw in raws) and size >= velocity + 24:
+        rows = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(n, size)
+        # One layout: little endian and the same frame names (bytes 12 up to the pose).
+        if not ((rows[:, 1] == 1).all() and (rows[:, 12:position] == rows[0, 12:position]).all()):
+            rows = None
+    if rows is None:
+        parsed = [odometry_stamp_position_velocity(raw) for raw in raws]
+        return (np.array([p[0] for p in parsed], dtype=np.int64),
+                np.array([p[1] for p in parsed], dtype=float).reshape(n, 3),
+                np.array([p[2] for p in parsed], dtype=float).reshape(n, 3)
+                if velocities else None)
+    fields = np.ascontiguousarray(rows[:, 4:12])
+    stamps = (fields[:, :4].copy().view('<i4')[:, 0].astype(np.int64) * 1_000_000_000
+              + fields[:, 4:].copy().view('<u4')[:, 0].astype(np.int64))
+    positions = np.ascontiguousarray(rows[:, position:position + 24]).view('<f8')
+    return (stamps, positions.astype(float),
+            np.ascontiguousarray(rows[:, velocity:velocity + 24]).view('<f8').astype(float)
+            if velocities else None)
+
+
 class StampedTripleWriter:
     """Serializes Header + three float64 (Vector3Stamped, PointStamped) for one frame id."""
 

@@ -55,7 +55,7 @@ from ..quadrature import RULES
 from ..records import TARGET_NAMES, angle_names, flux_names
 from ..worker import ANSWER_TIMEOUT_S, ScienceWorker, WorkerError
 from ._cdr import (JointStateWriter, StampedTripleWriter, diagnostic_array,
-                   odometry_stamp_and_position, odometry_stamp_position_velocity)
+                   odometry_stamps_positions_velocities)
 from . import (ANGLES_TOPIC, BRDF_FRAME, FLUX_TOPIC, GEOCENTRIC_FRAME, IN_BAND_TOPIC,
                TARGET_TOPIC, line_of_sight_topic)
 from .markers import MARKERS_TOPIC
@@ -108,6 +108,56 @@ class _Batch:
     steps: int
     first_step: int
     publish_every: int
+
+
+@dataclass(frozen=True)
+class _States:
+    """One spacecraft's states as read from its topic, in stamp order: stamps [ns since the
+    Unix epoch], positions [m] (n, 3) and velocities [m/s] (n, 3; NaN where not read)."""
+
+    stamps: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+
+    @classmethod
+    def empty(cls) -> '_States':
+        return cls(np.empty(0, dtype=np.int64), np.empty((0, 3)), np.empty((0, 3)))
+
+    def extend(self, stamps, positions, velocities) -> '_States':
+        return _States(np.concatenate([self.stamps, stamps]),
+                       np.concatenate([self.positions, positions]),
+                       np.concatenate([self.velocities, velocities]))
+
+    def select(self, rows) -> '_States':
+        return _States(self.stamps[rows], self.positions[rows], self.velocities[rows])
+
+
+@dataclass(frozen=True)
+class _Steps:
+    """Complete steps, in stamp order: stamps [ns], every spacecraft's position [m]
+    (``states``: sc -> (n, 3)) and the reference's velocity [m/s] (n, 3; NaN where not
+    read)."""
+
+    stamps: np.ndarray
+    states: dict
+    velocities: np.ndarray
+
+    @classmethod
+    def empty(cls, names) -> '_Steps':
+        return cls(np.empty(0, dtype=np.int64), {sc: np.empty((0, 3)) for sc in names},
+                   np.empty((0, 3)))
+
+    def append(self, stamps, states, velocities) -> '_Steps':
+        return _Steps(np.concatenate([self.stamps, stamps]),
+                      {sc: np.concatenate([rows, states[sc]]) for sc, rows in self.states.items()},
+                      np.concatenate([self.velocities, velocities]))
+
+    def split(self, n: int) -> tuple['_Steps', '_Steps']:
+        """The first ``n`` steps and the rest."""
+        return (_Steps(self.stamps[:n], {sc: rows[:n] for sc, rows in self.states.items()},
+                       self.velocities[:n]),
+                _Steps(self.stamps[n:], {sc: rows[n:] for sc, rows in self.states.items()},
+                       self.velocities[n:]))
 
 
 @dataclass(frozen=True)
@@ -209,16 +259,19 @@ class ScienceNode(Node):
         self._flux_pub = self.create_publisher(JointState, FLUX_TOPIC, GRAPH_QOS)
         self._markers_pub = (self.create_publisher(MarkerArray, MARKERS_TOPIC, GRAPH_QOS)
                              if self.settings.markers_every else None)
-        self._ref_velocity: dict[int, tuple] = {}    # stamp -> the reference's velocity
-        # Raw subscriptions: only the stamp and position are needed (see _cdr).
+        # Raw subscriptions whose callback is a list's append (no Python frame per message):
+        # the stamps and positions are read in bulk at the next flush (see _cdr). The last
+        # spacecraft's callback also starts a flush once a batch's worth has come.
+        self._queues: dict[str, list] = {sc: [] for sc in self._names}
         for sc in self._names:
-            self.create_subscription(Odometry, state_topic(sc),
-                                     lambda raw, sc=sc: self._on_state(sc, raw), GRAPH_QOS,
-                                     raw=True)
+            callback = (self._on_last_state if sc == self._names[-1]
+                        else self._queues[sc].append)
+            self.create_subscription(Odometry, state_topic(sc), callback, GRAPH_QOS, raw=True)
 
         self._in_worker: deque[_Batch] = deque()    # sent to the worker, in order
-        self._partial: dict[int, dict] = {}   # stamp -> {sc: position}
-        self._complete: list[tuple[int, dict]] = []
+        # Per spacecraft, the states read but not yet part of a complete step.
+        self._partial = {sc: _States.empty() for sc in self._names}
+        self._complete = _Steps.empty(self._names)   # complete steps not yet processed
         self._step_count = 0
         self._last_flags = None
         #: Steps processed and messages published so far.
@@ -278,8 +331,9 @@ class ScienceNode(Node):
     def taken(self) -> int:
         """Complete steps received so far (processed, in the worker, or waiting for the next
         batch)."""
+        self._take_states()
         return (self.processed + sum(batch.steps for batch in self._in_worker)
-                + len(self._complete))
+                + len(self._complete.stamps))
 
     def summary(self) -> dict:
         """summary.json's ``science`` block, after processing every complete step (and
@@ -297,52 +351,77 @@ class ScienceNode(Node):
             self._worker.close()
         return super().destroy_node()
 
-    def _on_state(self, sc: str, raw: bytes) -> None:
-        if self._markers_pub is not None and sc == self._config.reference:
-            stamp, (x, y, z), velocity = odometry_stamp_position_velocity(raw)
-            self._ref_velocity[stamp] = velocity
-        else:
-            stamp, x, y, z = odometry_stamp_and_position(raw)
-        entry = self._partial.setdefault(stamp, {})
-        entry[sc] = (x, y, z)
-        if len(entry) == len(self._names):
-            del self._partial[stamp]
-            # States come in stamp order: an older incomplete step can no longer complete.
-            for stale in [s for s in self._partial if s < stamp]:
-                self.get_logger().warning(f'dropping incomplete state step at {stale} ns')
-                del self._partial[stale]
-                self._ref_velocity.pop(stale, None)
-            self._complete.append((stamp, entry))
-            if len(self._complete) >= self.settings.batch_steps:
-                self.flush()
+    def _on_last_state(self, raw: bytes) -> None:
+        queue = self._queues[self._names[-1]]
+        queue.append(raw)
+        if len(queue) >= self.settings.batch_steps:
+            self.flush()
+
+    def _take_states(self) -> None:
+        """Read the queued state messages; move the steps every spacecraft has a state of
+        to the complete ones. States come in stamp order: a step older than the newest
+        complete one that some spacecraft lacks can no longer complete (dropped, with a
+        warning)."""
+        reference = self._config.reference
+        for sc, queue in self._queues.items():
+            if queue:
+                raws = queue[:]
+                del queue[:len(raws)]
+                with_velocity = self._markers_pub is not None and sc == reference
+                stamps, positions, velocities = odometry_stamps_positions_velocities(
+                    raws, velocities=with_velocity)
+                if velocities is None:
+                    velocities = np.full((len(stamps), 3), np.nan)
+                self._partial[sc] = self._partial[sc].extend(stamps, positions, velocities)
+        complete = None
+        for held in self._partial.values():
+            complete = held.stamps if complete is None else np.intersect1d(complete,
+                                                                          held.stamps)
+        if complete is None or complete.size == 0:
+            return
+        newest = complete[-1]
+        steps = {}
+        for sc, held in self._partial.items():
+            taken = np.isin(held.stamps, complete)
+            stale = ~taken & (held.stamps < newest)
+            for stamp in held.stamps[stale].tolist():
+                self.get_logger().warning(f'dropping incomplete state step at {stamp} ns')
+            steps[sc] = held.select(taken)
+            self._partial[sc] = held.select(held.stamps > newest)
+        self._complete = self._complete.append(
+            complete, {sc: steps[sc].positions for sc in self._names},
+            steps[reference].velocities)
 
     def flush(self, publish: bool = True) -> None:
         """Process (and publish, unless told not to) every complete step not yet processed;
         with ``offload`` send them to the worker, and publish what it has sent back."""
         self._take_ready()
-        if not self._complete:
-            return
-        steps, self._complete = self._complete, []
-        stamps = np.array([stamp for stamp, _ in steps], dtype=np.int64)
-        t = np.array([self._epoch_clock.t_from_unix_ns(stamp) for stamp, _ in steps])
-        states = {sc: np.array([entry[sc] for _, entry in steps]) for sc in self._names}
+        self._take_states()
+        while len(self._complete.stamps):
+            self._process(publish)
+
+    def _process(self, publish: bool) -> None:
+        """Send (or compute) the next batch of at most ``batch_steps`` complete steps."""
         s = self.settings
+        n = min(len(self._complete.stamps), s.batch_steps)
+        steps, self._complete = self._complete.split(n)
+        stamps = steps.stamps
+        # Exact integer difference, then one correctly rounded division (EpochClock's).
+        t = (stamps - self._epoch_clock.epoch_unix_ns) / 1e9
         # Markers need the reference's velocity at every step (markers off, or switched on
         # within this batch: no trail to draw yet).
-        markers = bool(publish and s.markers_every
-                       and all(stamp in self._ref_velocity for stamp, _ in steps))
-        velocities = [self._ref_velocity.pop(stamp, None) for stamp, _ in steps]
-        job = dict(stamps=stamps, t=t, states=states,
-                   v_ref=np.array(velocities) if markers else None,
+        markers = bool(publish and s.markers_every and not np.isnan(steps.velocities).any())
+        job = dict(stamps=stamps, t=t, states=steps.states,
+                   v_ref=steps.velocities if markers else None,
                    first_step=self._step_count, markers_every=s.markers_every if markers else 0,
                    line_of_sight=s.line_of_sight, publish=publish)
-        batch = _Batch(len(steps), self._step_count, s.publish_every)
+        batch = _Batch(n, self._step_count, s.publish_every)
         if publish:
-            self._step_count += len(steps)
+            self._step_count += n
         if self._worker is None:
             self._publish_outputs(batch, self._computer.compute(**job))
         else:
-            self._worker.submit(len(steps), **job)
+            self._worker.submit(n, **job)
             self._in_worker.append(batch)
 
     def _take_ready(self, timeout_s: float | None = 0.0) -> None:
