@@ -11,12 +11,14 @@ recording on, against the rclpy cost of moving the same messages the way the gra
 - ``floor``: exactly the graph's transport work and no more (``floor.work`` lists it): for
   every topic of the graph's bag, a publisher sending as many messages of the same type and
   size (the bag's own serialized bytes; through ``raw_publish``, as the nodes send theirs),
-  in the graph's per-step interleaving, 32 steps per
-  batch; batches paced as the propagator paces them (an ``Empty`` echo on the pace topic
+  in the graph's per-step interleaving, the propagator's ``batch_steps`` (DEFAULT_BATCH_STEPS)
+  steps per batch; batches paced as the propagator paces them (an ``Empty`` echo on the pace topic
   through a raw subscription, the next batch when it comes back); the graph's subscriptions:
   a raw one per recorded topic (the recorder), a raw one per state topic (the science node),
   two deserializing ``/clock`` ones (the guidance and science nodes' sim-time clocks; the
-  ``none`` controller subscribes to nothing else); callbacks that only count. One process,
+  ``none`` controller subscribes to nothing else); callbacks that only keep the message
+  (a list's ``append``, as the recorder's and the science node's raw subscriptions are; the
+  lists are counted and emptied between slices) or, for ``/clock``, count it. One process,
   one EventsExecutor spun in 0.1 s slices (``spin_until_future_complete`` on a future a
   steady timer completes), as ``runner.py`` spins it. The ratio ``graph / floor`` is the
   cost of everything the graph does beyond moving messages (integration, science, writing
@@ -77,25 +79,32 @@ def _floor(bag: Path, days_fraction: float, executor_kind: str) -> dict:
             'clock_deserializing_subscriptions': 0, 'pace_raw_subscriptions': 1,
             'steps_per_batch': DEFAULT_BATCH_STEPS,
             'publish': "the publisher handle's publish_raw (raw_publish), as the graph's nodes",
+            'callbacks': "a list's append (raw subscriptions, as the recorder's and science's; "
+                         "emptied between slices), a counting function (/clock)",
             'spin': f'spin_until_future_complete in '
             f'{SLICE_S:g} s slices (a steady timer ends each)', 'executor': executor_kind}
     try:
         pub_node = Node('floor_pub', context=context, start_parameter_services=False)
         sub_node = Node('floor_sub', context=context, start_parameter_services=False)
         received = [0]
+        kept: list[list] = []    # the raw subscriptions' lists (their append is the callback)
 
         def count(_msg):
             received[0] += 1
+
+        def keeper():
+            kept.append([])
+            return kept[-1].append
 
         publishers = []
         total = published = 0
         for topic, n_messages in plans:
             cls = message_class(topic.type)
-            sub_node.create_subscription(cls, topic.name, count, GRAPH_QOS, raw=True)
+            sub_node.create_subscription(cls, topic.name, keeper(), GRAPH_QOS, raw=True)
             work['recorder_raw_subscriptions'] += 1
             subscribers = 1
             if topic.name.endswith('/state'):        # the science node: raw
-                sub_node.create_subscription(cls, topic.name, count, GRAPH_QOS, raw=True)
+                sub_node.create_subscription(cls, topic.name, keeper(), GRAPH_QOS, raw=True)
                 work['science_raw_state_subscriptions'] += 1
                 subscribers += 1
             elif topic.name == CLOCK_TOPIC:          # guidance's and science's sim time
@@ -150,6 +159,9 @@ def _floor(bag: Path, days_fraction: float, executor_kind: str) -> dict:
         while received[0] < total:
             future[0] = Future()
             executor.spin_until_future_complete(future[0], timeout_sec=SLICE_S)
+            for messages in kept:
+                received[0] += len(messages)
+                messages.clear()
             if time.perf_counter() - wall0 > 300:
                 raise RuntimeError(f'floor: {received[0]} of {total} deliveries after 300 s')
         wall = time.perf_counter() - wall0

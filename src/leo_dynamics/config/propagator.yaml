@@ -30,7 +30,7 @@
     max_dv_m_s: 50.0
     # output steps integrated per call when unconstrained; allowed range [1, inf); writable while
     # the node runs
-    batch_steps: 32
+    batch_steps: 128
     # N x 6 initial states in eci, row-major (used when no propagator is injected) [m, m/s]; each
     # item in range (-inf, inf); read-only
     initial_states: [-1370991.080328503, -213519.44928535598, 7474817.732950284, -1113.2058925686274,

@@ -78,8 +78,12 @@ from .parameters import Param, ParameterTable, declare
 DEFAULT_MAX_DV_M_S = 50.0
 #: Default time a controller may keep the propagator waiting [s, wall clock].
 DEFAULT_CONTROLLER_TIMEOUT_S = 30.0
-#: Default number of output steps integrated per call when no controller holds it back.
-DEFAULT_BATCH_STEPS = 32
+#: Default number of output steps integrated per call when no controller holds it back. A
+#: batch's messages are built with numpy (fill_many), so its fixed cost (~40 numpy calls, the
+#: relative states, the integrator call) is shared by all its steps: 10 simulated days took
+#: 3.66 s against 4.18 s with 32 (best of 3 alternated runs each), while the transport floor
+#: stayed within its noise (2.1-2.5 s for 32, 128 and 256).
+DEFAULT_BATCH_STEPS = 128
 #: Default lead over the slowest follower [samples]: 16 h at 60 s, about ten thousand
 #: messages (7 MB) for the recorder to buffer (without a bound a --processes science node fell
 #: days behind, and the recorder buffered a third of a 30-day run; with 240 the propagator
