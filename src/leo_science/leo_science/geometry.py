@@ -77,10 +77,14 @@ class ViewGeometry:
         """Per sample, why it counts or not (str array): ``in band``, else the first failed
         condition of ``target in darkness``, ``spacecraft below the target horizon``,
         ``target outside the latitude band`` (the messages of ``/science/in_band``)."""
-        return np.where(self.in_band, 'in band', np.where(
+        return np.where(self.in_band, IN_BAND_REASON, np.where(
             ~self.sunlit, 'target in darkness', np.where(
                 ~self.visible, 'spacecraft below the target horizon',
                 'target outside the latitude band')))
+
+
+#: The reason of a view that counts (:meth:`ViewGeometry.reasons`).
+IN_BAND_REASON = 'in band'
 
 
 def check_latitude_band(latitude_band: float, field: str = 'latitude_band') -> float:

@@ -28,7 +28,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -52,11 +52,9 @@ from ..geometry import DEFAULT_LATITUDE_BAND_DEG
 from ..batch_outputs import BatchComputer
 from ..processor import ScienceConfig, ScienceProcessor
 from ..quadrature import RULES
-from ..records import TARGET_NAMES, angle_names, flux_names
 from ..worker import ANSWER_TIMEOUT_S, ScienceWorker, WorkerError
-from ._cdr import (JointStateWriter, StampedTripleWriter, diagnostic_array,
-                   odometry_stamps_positions_velocities)
-from . import (ANGLES_TOPIC, BRDF_FRAME, FLUX_TOPIC, GEOCENTRIC_FRAME, IN_BAND_TOPIC,
+from ._cdr import (odometry_stamps_positions_velocities)
+from . import (ANGLES_TOPIC, FLUX_TOPIC, IN_BAND_TOPIC,
                TARGET_TOPIC, line_of_sight_topic)
 from .markers import MARKERS_TOPIC
 
@@ -180,11 +178,6 @@ class NodeSettings:
 #: max_lead_steps beyond the last one).
 PROGRESS_EVERY_STEPS = 120
 
-#: The reason of a view that counts (leo_science.geometry.ViewGeometry.reasons).
-_IN_BAND = 'in band'
-_OK = int.from_bytes(DiagnosticStatus.OK, 'little')
-_WARN = int.from_bytes(DiagnosticStatus.WARN, 'little')
-
 
 def _with_sim_time(overrides, cli_args=None):
     """The overrides with ``use_sim_time`` true unless the caller or the user's command line
@@ -273,14 +266,9 @@ class ScienceNode(Node):
         self._partial = {sc: _States.empty() for sc in self._names}
         self._complete = _Steps.empty(self._names)   # complete steps not yet processed
         self._step_count = 0
-        self._last_flags = None
         #: Steps processed and messages published so far.
         self.processed = 0
         self.published = 0
-        self._los_writer = StampedTripleWriter(BRDF_FRAME)
-        self._angles_writer = JointStateWriter(BRDF_FRAME, angle_names(cfg.companions))
-        self._target_writer = JointStateWriter(GEOCENTRIC_FRAME, TARGET_NAMES)
-        self._flux_writer = JointStateWriter('', flux_names(cfg.surfaces))
         # Messages published per topic, and the earliest stamp a later message can have.
         markers = [self._markers_pub] if self._markers_pub is not None else []
         self._sends = {}
@@ -414,7 +402,8 @@ class ScienceNode(Node):
         job = dict(stamps=stamps, t=t, states=steps.states,
                    v_ref=steps.velocities if markers else None,
                    first_step=self._step_count, markers_every=s.markers_every if markers else 0,
-                   line_of_sight=s.line_of_sight, publish=publish)
+                   line_of_sight=bool(s.line_of_sight and self._los_pubs), publish=publish,
+                   publish_every=s.publish_every, in_band_every_step=s.in_band_every_step)
         batch = _Batch(n, self._step_count, s.publish_every)
         if publish:
             self._step_count += n
@@ -441,17 +430,24 @@ class ScienceNode(Node):
         self.processed += batch.steps
         if outputs is None or not publish:
             return
-        chosen = np.flatnonzero((np.arange(batch.first_step, batch.first_step + batch.steps)
-                                 % batch.publish_every) == 0)
-        if chosen.size:
-            self._publish_steps(outputs, chosen)
-        for _k, data in outputs.markers:
+        # Serialized where they were computed (BatchComputer: RecordMessages, the markers).
+        publishers = self._publishers_by_key()
+        publish_one = self._publish
+        for key, data in outputs.messages:
             # (_publish: held back like every other message when a reader lags)
-            self._publish(self._markers_pub, data)
+            publish_one(publishers[key], data)
         # States arrive in stamp order, so every later step is stamped after this batch.
         self._low_ns = max(self._low_ns, int(outputs.stamps[-1]) + 1)
         if self.processed - self._reported >= PROGRESS_EVERY_STEPS:
             self._publish_progress()
+
+    def _publishers_by_key(self) -> dict:
+        """RecordMessages' topic keys -> this node's publishers."""
+        out = {'angles': self._angles_pub, 'in_band': self._in_band_pub,
+               'target': self._target_pub, 'flux': self._flux_pub,
+               'markers': self._markers_pub}
+        out.update({f'line_of_sight/{sc}': pub for sc, pub in self._los_pubs.items()})
+        return out
 
     def _on_timer(self) -> None:
         before = self.processed
@@ -495,38 +491,6 @@ class ScienceNode(Node):
             publish_held_back(publisher, data)
         self.published += 1
         self._counts[publisher] += 1
-
-    def _publish_steps(self, outputs, chosen) -> None:
-        """The records of a batch's steps ``chosen`` (indices; leo_science.batch_outputs),
-        topic by topic in stamp order (the bag orders by log time, then topic: the same file
-        as step by step): the lines of sight (when on), the angles, the in-band flags where
-        they change (every step with ``in_band_every_step``), the target, the fluxes of the
-        steps that count."""
-        stamps = outputs.stamps[chosen]
-        if outputs.line_of_sight is not None and self._los_pubs:
-            for sc, los_all in outputs.line_of_sight.items():
-                for stamp, los in zip(stamps.tolist(), los_all[chosen].tolist()):
-                    self._publish(self._los_pubs[sc], self._los_writer.serialize(stamp, *los))
-        for data in self._angles_writer.serialize_many(stamps, outputs.angles[chosen]):
-            self._publish(self._angles_pub, data)
-        # A step's flags: per companion in band or the reason why not (in band iff 'in band').
-        reasons = [(sc, r[chosen]) for sc, r in outputs.reasons]
-        changed = np.ones(stamps.size, dtype=bool)
-        if not self.settings.in_band_every_step and reasons:
-            changed[1:] = np.any([r[1:] != r[:-1] for _sc, r in reasons], axis=0)
-        for k in np.flatnonzero(changed).tolist():
-            statuses = [(_OK if r[k] == _IN_BAND else _WARN, f'science/{sc}', str(r[k]), sc)
-                        for sc, r in reasons]
-            if k == 0 and statuses == self._last_flags and not self.settings.in_band_every_step:
-                continue
-            self._publish(self._in_band_pub, diagnostic_array(int(stamps[k]), statuses))
-            self._last_flags = statuses
-        for data in self._target_writer.serialize_many(stamps, outputs.target[chosen]):
-            self._publish(self._target_pub, data)
-        scored = outputs.scored[chosen]
-        for data in self._flux_writer.serialize_many(stamps[scored],
-                                                     outputs.flux[chosen][scored]):
-            self._publish(self._flux_pub, data)
 
 
 def main(args=None) -> None:
