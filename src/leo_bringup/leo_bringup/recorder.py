@@ -173,7 +173,7 @@ class RecorderNode(Node):
         self.writer = writer
         self.exclude = set(exclude)
         self.initial_time_ns = initial_time_ns
-        self.clock_ns: int | None = None
+        self._clock_ns: int | None = None     # the latest /clock heard by _on_stamped
         producers = dict(producers or {})
         self._claimed = {topic for claimed in producers.values() for topic in claimed}
         self._commanded = dict(commanded or {})
@@ -216,6 +216,19 @@ class RecorderNode(Node):
         return self._subscribed
 
     @property
+    def clock_ns(self) -> int | None:
+        """The latest ``/clock`` heard [ns] (None: none yet)."""
+        queued = self.buffer.latest_ns(self.clock_topic)
+        if self._clock_ns is None or (queued is not None and queued > self._clock_ns):
+            return queued
+        return self._clock_ns
+
+    def _first_clock_ns(self) -> int | None:
+        """The first ``/clock`` heard [ns], for the messages held until then."""
+        first = self.buffer.first_ns(self.clock_topic)
+        return first if first is not None else self._clock_ns
+
+    @property
     def received(self) -> int:
         """Messages received so far (of this formation), all topics together."""
         return self.buffer.arrived_total
@@ -255,9 +268,10 @@ class RecorderNode(Node):
         elif topic in self._claimed and type_name in _ARRAY_OF_STAMPED:
             # A MarkerArray: the stamp of its first element (after the sequence's length).
             callback = lambda data, topic=topic: self._on_first_element(topic, data)
-        elif topic in self._claimed and topic != self.clock_topic and self._ordered:
+        elif topic in self._claimed and self._ordered:
             # The per-message path: the buffer's queue of the topic, whose append is the whole
-            # callback (no Python frame; the stamps are read in bulk at the next release).
+            # callback (no Python frame; the stamps are read in bulk at the next release, the
+            # clock's when clock_ns is asked for).
             callback = self.buffer.queue(topic).append
         elif topic in self._claimed:
             callback = lambda data, topic=topic: self._on_stamped(topic, data)
@@ -323,8 +337,8 @@ class RecorderNode(Node):
 
     def _on_stamped(self, topic: str, data: bytes) -> None:
         ns = stamp_ns_from_cdr(data)
-        if topic == self.clock_topic and (self.clock_ns is None or ns > self.clock_ns):
-            self.clock_ns = ns
+        if topic == self.clock_topic and (self._clock_ns is None or ns > self._clock_ns):
+            self._clock_ns = ns
             if self._before_clock:
                 self._release_before_clock(ns)
         self._buffer(topic, data, ns)
@@ -340,7 +354,10 @@ class RecorderNode(Node):
         if topic == self.clock_topic:
             self._on_stamped(topic, data)
             return
-        ns = self.clock_ns if self.clock_ns is not None else self.initial_time_ns
+        clock = self.clock_ns
+        if self._before_clock and clock is not None:      # a queued /clock has come
+            self._release_before_clock(self._first_clock_ns())
+        ns = clock if clock is not None else self.initial_time_ns
         if ns is None:     # held until the first /clock, never logged at 0
             self.buffer.arrive(topic)
             self._before_clock.append((topic, data))
@@ -421,6 +438,8 @@ class RecorderNode(Node):
 
     def _write_ready(self) -> None:
         self._since_check = 0
+        if self._before_clock and self.clock_ns is not None:   # a queued /clock has come
+            self._release_before_clock(self._first_clock_ns())
         self._write_released(self.buffer.release_batch())
 
     def _write_released(self, batch) -> None:
@@ -467,8 +486,8 @@ class RecorderNode(Node):
         if self.writer.closed:
             return
         if self._before_clock:
-            self._release_before_clock(time.time_ns() if self.clock_ns is None
-                                       else self.clock_ns)
+            first = self._first_clock_ns()
+            self._release_before_clock(time.time_ns() if first is None else first)
         for topic, held in self._held_burns.items():
             # Burns no declaration counted (a controller that broke the protocol): at the
             # latest clock.

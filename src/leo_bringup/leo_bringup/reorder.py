@@ -76,15 +76,25 @@ class _Held:
     """One topic's messages: ``queue`` (arrived, stamps not yet read), then ``data`` (held,
     in arrival order) with their log times, ``log_parts`` (arrays) followed by ``pushed``
     (ints); ``arrived`` counts those no longer queued."""
-    __slots__ = ('queue', 'stamp_offset', 'arrived', 'log_parts', 'pushed', 'data')
+    __slots__ = ('queue', 'stamp_offset', 'arrived', 'log_parts', 'pushed', 'data', 'first_ns',
+                 'latest_ns')
 
     def __init__(self):
+        #: The first log time that came [ns], and the latest (the largest) so far.
+        self.first_ns: int | None = None
+        self.latest_ns: int | None = None
         self.queue: list | None = None
         self.stamp_offset = HEADER_STAMP_OFFSET
         self.arrived = [0]
         self.log_parts: list[np.ndarray] = []
         self.pushed: list[int] = []
         self.data: list = []
+
+    def seen(self, first: int, latest: int) -> None:
+        if self.first_ns is None:
+            self.first_ns = first
+        if self.latest_ns is None or latest > self.latest_ns:
+            self.latest_ns = latest
 
     def log_ns(self) -> np.ndarray:
         """The held messages' log times [ns], as one array (kept as the only part)."""
@@ -165,11 +175,11 @@ class ReorderBuffer:
             self._queued.append((topic, held))
         return held.queue
 
-    def _absorb(self) -> None:
-        """Read the stamps of the queued messages; hold them."""
+    def _absorb(self, only: _Held | None = None) -> None:
+        """Read the stamps of the queued messages (of ``only``: one topic's); hold them."""
         for _topic, held in self._queued:
             queue = held.queue
-            if not queue:
+            if not queue or (only is not None and held is not only):
                 continue
             items = queue[:]
             del queue[:len(items)]
@@ -180,6 +190,7 @@ class ReorderBuffer:
                 held.log_ns()
             held.log_parts.append(stamps)
             held.data.extend(items)
+            held.seen(int(stamps[0]), int(stamps.max()))
 
     def arrive(self, topic: str) -> None:
         """Count a message of ``topic`` as arrived (call once per message, in arrival
@@ -197,7 +208,24 @@ class ReorderBuffer:
             self._absorb()
         held.pushed.append(log_ns)
         held.data.append(data)
+        held.seen(log_ns, log_ns)
         return True
+
+    def first_ns(self, topic: str) -> int | None:
+        """The log time [ns] of the first message of ``topic`` that came (None: none yet)."""
+        held = self._topics.get(topic)
+        if held is None:
+            return None
+        self._absorb(held)
+        return held.first_ns
+
+    def latest_ns(self, topic: str) -> int | None:
+        """The latest (largest) log time [ns] of ``topic`` so far (None: none yet)."""
+        held = self._topics.get(topic)
+        if held is None:
+            return None
+        self._absorb(held)
+        return held.latest_ns
 
     def add(self, topic: str, data: bytes, log_ns: int, cell: list[int] | None = None) -> bool:
         """:meth:`arrive` and :meth:`push` (``cell``: the topic's :meth:`counter`, unused

@@ -177,3 +177,16 @@ def test_a_queued_message_below_the_watermark_is_late_and_still_written():
     buffer.report(Progress('prop', {'/s': 1}, 600))
     assert [(t, ns) for t, _d, ns in buffer.release()] == [('/s', 100)]
     assert buffer.late == 1 and len(buffer) == 0 and buffer.arrived == {'/s': 1}
+
+
+def test_first_and_latest_log_times_of_a_topic_come_from_its_queue_too():
+    # The recorder's /clock is a queued topic: clock_ns (the latest) and the first clock
+    # (where messages held until it are logged) are read from the queue on demand.
+    buffer = ReorderBuffer({'prop': ('/clock',)})
+    assert buffer.latest_ns('/clock') is None and buffer.first_ns('/clock') is None
+    queue = buffer.queue('/clock')
+    queue += [_stamped(300, ''), _stamped(200, ''), _stamped(500, '')]
+    assert buffer.first_ns('/clock') == 300 and buffer.latest_ns('/clock') == 500
+    assert buffer.arrived == {'/clock': 3} and len(queue) == 0
+    buffer.add('/other', b'x', 900)
+    assert buffer.latest_ns('/other') == 900
