@@ -232,10 +232,11 @@ def science_available() -> bool:
 #: Environment variable that keeps a run in its own process(es) (``0``; see :func:`use_helpers`).
 HELPERS_VARIABLE = 'LEO_HELPERS'
 #: Shortest run [days] that starts the helper processes by default. Starting them costs
-#: about 0.8 s (their imports; the graph waits for the science worker's first answer); they
-#: save about 0.11 s a simulated day, so they pay from about 7.4 days on
-#: (benchmarks/results/helpers.json: 1 day 1.16 s with them against 0.45 s, 10 days 2.94 s
-#: against 3.28 s, 30 days 7.56 s against 10.02 s); 10 leaves a margin for the noise.
+#: about 0.8-1.6 s (their imports; the graph waits for the science worker's first answer);
+#: they save about 0.11 s a simulated day (benchmarks/results/helpers.json, two hosts: 1 day
+#: 1.16 s with them against 0.45 s, 10 days 2.94 s against 3.28 s, 30 days 7.56 s against
+#: 10.02 s; on a slower one 2.10 / 0.64 s, 3.99 / 4.74 s, 12.06 / 13.79 s): at 10 days they
+#: were ahead on both.
 HELPERS_MIN_DAYS = 10.0
 
 
