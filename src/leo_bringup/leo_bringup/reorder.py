@@ -157,10 +157,6 @@ class ReorderBuffer:
         """Messages arrived, all topics together."""
         return sum(self._arrived(held) for held in self._topics.values())
 
-    def counter(self, topic: str) -> list[int]:
-        """The arrival count cell of ``topic`` (``[n]``) for :meth:`add`."""
-        return self._held(topic).arrived
-
     # --- input --------------------------------------------------------------------------
     def queue(self, topic: str, stamp_offset: int = HEADER_STAMP_OFFSET) -> list:
         """The list to append each arriving message of ``topic`` to (its CDR bytes, in
@@ -227,9 +223,8 @@ class ReorderBuffer:
         self._absorb(held)
         return held.latest_ns
 
-    def add(self, topic: str, data: bytes, log_ns: int, cell: list[int] | None = None) -> bool:
-        """:meth:`arrive` and :meth:`push` (``cell``: the topic's :meth:`counter`, unused
-        now, kept for callers that pass it)."""
+    def add(self, topic: str, data: bytes, log_ns: int) -> bool:
+        """:meth:`arrive` and :meth:`push`."""
         self.arrive(topic)
         return self.push(topic, data, log_ns)
 

@@ -81,8 +81,9 @@ DEFAULT_CONTROLLER_TIMEOUT_S = 30.0
 #: Default number of output steps integrated per call when no controller holds it back. A
 #: batch's messages are built with numpy (fill_many), so its fixed cost (~40 numpy calls, the
 #: relative states, the integrator call) is shared by all its steps: 10 simulated days took
-#: 3.66 s against 4.18 s with 32 (best of 3 alternated runs each), while the transport floor
-#: stayed within its noise (2.1-2.5 s for 32, 128 and 256).
+#: 3.66 s against 4.18 s with 32 (best of 3 alternated runs each; 64 gave the same as 128).
+#: The middleware pays a little for the bigger bursts: the transport floor alone took
+#: 2.2-2.6 s against 1.9-2.0 s (benchmarks/README.md, graph).
 DEFAULT_BATCH_STEPS = 128
 #: Default lead over the slowest follower [samples]: 16 h at 60 s, about ten thousand
 #: messages (7 MB) for the recorder to buffer (without a bound a --processes science node fell

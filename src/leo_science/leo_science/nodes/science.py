@@ -53,9 +53,8 @@ from ..batch_outputs import BatchComputer
 from ..processor import ScienceConfig, ScienceProcessor
 from ..quadrature import RULES
 from ..worker import ANSWER_TIMEOUT_S, ScienceWorker, WorkerError
-from ._cdr import (odometry_stamps_positions_velocities)
-from . import (ANGLES_TOPIC, FLUX_TOPIC, IN_BAND_TOPIC,
-               TARGET_TOPIC, line_of_sight_topic)
+from ._cdr import odometry_stamps_positions_velocities
+from . import ANGLES_TOPIC, FLUX_TOPIC, IN_BAND_TOPIC, TARGET_TOPIC, line_of_sight_topic
 from .markers import MARKERS_TOPIC
 
 #: Steps between two /formation/markers (one MarkerArray costs ~1 ms to build: every 30 min of
