@@ -17,8 +17,11 @@ recording on, against the rclpy cost of moving the same messages the way the gra
   a raw one per recorded topic (the recorder), a raw one per state topic (the science node),
   two deserializing ``/clock`` ones (the guidance and science nodes' sim-time clocks; the
   ``none`` controller subscribes to nothing else); callbacks that only keep the message
-  (a list's ``append``, as the recorder's and the science node's raw subscriptions are; the
-  lists are counted and emptied between slices) or, for ``/clock``, count it. One process,
+  (a list's ``append``, as most of the recorder's and the science node's raw subscriptions
+  are; the few of the graph's with a Python callback, the recorder's declarations, statuses
+  and markers and the science node's last spacecraft, are appends here too, so the floor is if
+  anything low; the lists are counted and emptied between slices) or, for ``/clock``, count
+  it. One process,
   one EventsExecutor spun in 0.1 s slices (``spin_until_future_complete`` on a future a
   steady timer completes), as ``runner.py`` spins it. The ratio ``graph / floor`` is the
   cost of everything the graph does beyond moving messages (integration, science, writing
@@ -79,8 +82,9 @@ def _floor(bag: Path, days_fraction: float, executor_kind: str) -> dict:
             'clock_deserializing_subscriptions': 0, 'pace_raw_subscriptions': 1,
             'steps_per_batch': DEFAULT_BATCH_STEPS,
             'publish': "the publisher handle's publish_raw (raw_publish), as the graph's nodes",
-            'callbacks': "a list's append (raw subscriptions, as the recorder's and science's; "
-                         "emptied between slices), a counting function (/clock)",
+            'callbacks': "a list's append for every raw subscription (most of the graph's "
+                         "are; its few Python ones are appends here too), emptied between "
+                         "slices; a counting function for /clock",
             'spin': f'spin_until_future_complete in '
             f'{SLICE_S:g} s slices (a steady timer ends each)', 'executor': executor_kind}
     try:

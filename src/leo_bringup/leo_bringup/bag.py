@@ -512,7 +512,7 @@ class BagWriter:
         m = len(messages)
         records = np.empty(m, dtype=_message_dtype())
         records['opcode'] = 0x05
-        records['length'] = sizes - 9
+        records['length'] = _MESSAGE_FIXED + (sizes - _MESSAGE.size)   # as write()
         records['channel'] = channel_ids
         records['sequence'] = 0
         records['log_time'] = log_ns
@@ -530,8 +530,8 @@ class BagWriter:
         self._chunk_parts.extend(parts)
         self._chunk_bytes += int(sizes.sum())
         channels, first, counts = np.unique(channel_ids, return_index=True, return_counts=True)
-        for channel_id, count in zip(channels[np.argsort(first)].tolist(),
-                                     counts[np.argsort(first)].tolist()):
+        in_order = np.argsort(first)     # channels in the order of their first message
+        for channel_id, count in zip(channels[in_order].tolist(), counts[in_order].tolist()):
             mine = channel_ids == channel_id
             index = self._chunk_index.get(channel_id)
             if index is None:

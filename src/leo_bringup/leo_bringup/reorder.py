@@ -207,21 +207,21 @@ class ReorderBuffer:
         held.seen(log_ns, log_ns)
         return True
 
-    def first_ns(self, topic: str) -> int | None:
-        """The log time [ns] of the first message of ``topic`` that came (None: none yet)."""
+    def _read(self, topic: str) -> _Held:
+        """``topic``'s messages with its queue read (an empty one for a topic never seen)."""
         held = self._topics.get(topic)
         if held is None:
-            return None
+            return _Held()
         self._absorb(held)
-        return held.first_ns
+        return held
+
+    def first_ns(self, topic: str) -> int | None:
+        """The log time [ns] of the first message of ``topic`` that came (None: none yet)."""
+        return self._read(topic).first_ns
 
     def latest_ns(self, topic: str) -> int | None:
         """The latest (largest) log time [ns] of ``topic`` so far (None: none yet)."""
-        held = self._topics.get(topic)
-        if held is None:
-            return None
-        self._absorb(held)
-        return held.latest_ns
+        return self._read(topic).latest_ns
 
     def add(self, topic: str, data: bytes, log_ns: int) -> bool:
         """:meth:`arrive` and :meth:`push`."""

@@ -52,26 +52,53 @@ def _arrivals(rng: random.Random, streams, reports):
         yield key, item
 
 
-@settings(max_examples=200, deadline=None)
-@given(seed=st.integers(0, 2 ** 32 - 1), steps=st.integers(1, 12))
-def test_output_is_the_bag_order_whatever_the_arrival_order(seed, steps):
+def _stamped(log_ns: int, payload: str, little: bool = True) -> bytes:
+    """A CDR message whose first field is a builtin_interfaces/Time (as a Header's stamp)."""
+    sec, nanosec = divmod(log_ns, 1_000_000_000)
+    head = b'\x00\x01\x00\x00' if little else b'\x00\x00\x00\x00'
+    return head + struct.pack('<iI' if little else '>iI', sec, nanosec) + payload.encode()
+
+
+def _check_bag_order(seed: int, steps: int, queued_share: float) -> None:
+    """Feed one random interleaving to a buffer, about ``queued_share`` of the topics through
+    queue() lists (stamps unread, as the recorder's), the rest through add(); what comes out
+    must be the bag's order."""
     rng = random.Random(seed)
     streams, reports = _publish(rng, steps)
     buffer = ReorderBuffer(TOPICS)
+    queued = {topic: buffer.queue(topic) for topic in streams if rng.random() < queued_share}
     written, arrived = [], []
     for (kind, name), item in _arrivals(rng, streams, reports):
         if kind == 'msg':
             log, payload = item
             arrived.append((log, name, payload))
-            assert buffer.add(name, payload.encode(), log), 'a message arrived below the watermark'
+            data = _stamped(log, payload)
+            if name in queued:
+                queued[name].append(data)
+            else:
+                assert buffer.add(name, data, log), 'a message arrived below the watermark'
         else:
             buffer.report(item)
-        written += [(log, topic, data.decode()) for topic, data, log in buffer.release()]
+        written += [(log, topic, data[12:].decode()) for topic, data, log in buffer.release()]
     assert buffer.complete and len(buffer) == 0 and buffer.late == 0
     # The bag's order, built independently: log time, topic name, then publish order within
     # the topic (the payload's index).
     expected = sorted(arrived, key=lambda m: (m[0], m[1], int(m[2].split('#')[1])))
     assert written == expected
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2 ** 32 - 1), steps=st.integers(1, 12))
+def test_output_is_the_bag_order_whatever_the_arrival_order(seed, steps):
+    _check_bag_order(seed, steps, queued_share=0.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2 ** 32 - 1), steps=st.integers(1, 12))
+def test_queued_topics_come_out_in_the_same_order_as_added_ones(seed, steps):
+    # The recorder appends most topics' messages to queue() lists; the rest go through add().
+    # Whatever the mix and the arrival order, the output is the bag order.
+    _check_bag_order(seed, steps, queued_share=0.6)
 
 
 def test_nothing_is_written_before_every_producer_has_proven_a_report():
@@ -118,39 +145,6 @@ def test_missing_names_the_topics_short_of_their_counts():
     buffer.add('/clock', b'', 0)
     assert buffer.missing() == {'prop': {'/clock': 2}, 'sci': {'(no progress report)': 1}}
 
-
-def _stamped(log_ns: int, payload: str, little: bool = True) -> bytes:
-    """A CDR message whose first field is a builtin_interfaces/Time (as a Header's stamp)."""
-    sec, nanosec = divmod(log_ns, 1_000_000_000)
-    head = b'\x00\x01\x00\x00' if little else b'\x00\x00\x00\x00'
-    return head + struct.pack('<iI' if little else '>iI', sec, nanosec) + payload.encode()
-
-
-@settings(max_examples=200, deadline=None)
-@given(seed=st.integers(0, 2 ** 32 - 1), steps=st.integers(1, 12))
-def test_queued_topics_come_out_in_the_same_order_as_added_ones(seed, steps):
-    # The recorder appends most topics' messages to queue() lists, stamps unread; the rest
-    # go through add(). Whatever the mix and the arrival order, the output is the bag order.
-    rng = random.Random(seed)
-    streams, reports = _publish(rng, steps)
-    buffer = ReorderBuffer(TOPICS)
-    queued = {topic: buffer.queue(topic) for topic in streams if rng.random() < 0.6}
-    written, arrived = [], []
-    for (kind, name), item in _arrivals(rng, streams, reports):
-        if kind == 'msg':
-            log, payload = item
-            arrived.append((log, name, payload))
-            data = _stamped(log, payload)
-            if name in queued:
-                queued[name].append(data)
-            else:
-                assert buffer.add(name, data, log)
-        else:
-            buffer.report(item)
-        written += [(log, topic, data[12:].decode()) for topic, data, log in buffer.release()]
-    assert buffer.complete and len(buffer) == 0 and buffer.late == 0
-    expected = sorted(arrived, key=lambda m: (m[0], m[1], int(m[2].split('#')[1])))
-    assert written == expected
 
 
 def test_cdr_stamps_are_each_messages_own_byte_order_and_size():

@@ -191,6 +191,12 @@ class EpochClock:
         of :meth:`unix_ns` (exact integer difference, then one correctly rounded division)."""
         return (int(ns) - self.epoch_unix_ns) / 1e9
 
+    def t_from_unix_ns_many(self, ns) -> np.ndarray:
+        """:meth:`t_from_unix_ns` of an array of stamps [ns], element by element the same
+        floats (int64 difference, then the same conversion and division: exact below 2^53 ns,
+        about 104 days, and rounded as Python rounds an int to float beyond)."""
+        return (np.asarray(ns, dtype=np.int64) - self.epoch_unix_ns) / 1e9
+
     def unix_ns(self, t_s: float) -> int:
         """ROS time stamp [ns since the Unix epoch] at ``t_s`` seconds after the epoch."""
         return self.epoch_unix_ns + int(round(float(t_s) * 1e9))

@@ -38,6 +38,12 @@ def test_epoch_clock_stamps():
     for t_s in (0.0, 60.5, 86400.0 * 30 + 0.123456789):
         assert clock.t_from_unix_ns(clock.unix_ns(t_s)) == pytest.approx(t_s, abs=5e-10)
     assert clock.t_from_unix_ns(946684860_500_000_000) == 60.5
+    # The array form gives the scalar one's floats, bit for bit, short runs and long ones
+    # (beyond 2^53 ns, about 104 days, the difference is rounded to a float either way).
+    stamps = [clock.unix_ns(t_s) for t_s in (0.0, 60.5, 86400.0 * 30 + 0.123456789)]
+    stamps += [946684800 * 10**9 + 2**53 + 12345, 946684800 * 10**9 - 7]
+    assert clock.t_from_unix_ns_many(stamps).tolist() == [clock.t_from_unix_ns(n)
+                                                           for n in stamps]
 
 
 @pytest.mark.parametrize('text', ['not a date', '2000-01-01T00:00:00+02:00', '2150-01-01'])

@@ -105,13 +105,18 @@ def cdr_stamps_ns(messages: list, offset: int = HEADER_STAMP_OFFSET) -> np.ndarr
         np.cumsum(lengths[:-1], out=starts[1:])
         stamp = flat[(starts + offset)[:, None] + np.arange(8)]
         little = flat[starts + 1] == 1
-    stamp = np.ascontiguousarray(stamp)
-    if little.all():
-        sec = stamp[:, :4].copy().view('<i4')[:, 0]
-        nanosec = stamp[:, 4:].copy().view('<u4')[:, 0]
-    else:
-        sec = np.where(little, stamp[:, :4].copy().view('<i4')[:, 0],
-                       stamp[:, :4].copy().view('>i4')[:, 0])
-        nanosec = np.where(little, stamp[:, 4:].copy().view('<u4')[:, 0],
-                           stamp[:, 4:].copy().view('>u4')[:, 0])
+    return time_fields_ns(stamp, little)
+
+
+def time_fields_ns(fields: np.ndarray, little=True) -> np.ndarray:
+    """Nanoseconds of CDR ``builtin_interfaces/Time`` fields: ``fields`` (n, 8) uint8 (int32
+    sec, uint32 nanosec), ``little`` per row (or for all) whether its message is little
+    endian."""
+    fields = np.ascontiguousarray(fields)
+    little = np.broadcast_to(np.asarray(little, dtype=bool), (len(fields),))
+    sec = fields[:, :4].copy().view('<i4')[:, 0]
+    nanosec = fields[:, 4:].copy().view('<u4')[:, 0]
+    if not little.all():
+        sec = np.where(little, sec, fields[:, :4].copy().view('>i4')[:, 0])
+        nanosec = np.where(little, nanosec, fields[:, 4:].copy().view('>u4')[:, 0])
     return sec.astype(np.int64) * 1_000_000_000 + nanosec.astype(np.int64)

@@ -80,9 +80,8 @@ def odometry_stamps_positions_velocities(raws: list, velocities: bool = False):
                 np.array([p[1] for p in parsed], dtype=float).reshape(n, 3),
                 np.array([p[2] for p in parsed], dtype=float).reshape(n, 3)
                 if velocities else None)
-    fields = np.ascontiguousarray(rows[:, 4:12])
-    stamps = (fields[:, :4].copy().view('<i4')[:, 0].astype(np.int64) * 1_000_000_000
-              + fields[:, 4:].copy().view('<u4')[:, 0].astype(np.int64))
+    from leo_dynamics.nodes.cdr import time_fields_ns
+    stamps = time_fields_ns(rows[:, 4:12])           # little endian (checked above)
     positions = np.ascontiguousarray(rows[:, position:position + 24]).view('<f8')
     return (stamps, positions.astype(float),
             np.ascontiguousarray(rows[:, velocity:velocity + 24]).view('<f8').astype(float)

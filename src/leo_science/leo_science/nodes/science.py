@@ -393,8 +393,7 @@ class ScienceNode(Node):
         n = min(len(self._complete.stamps), s.batch_steps)
         steps, self._complete = self._complete.split(n)
         stamps = steps.stamps
-        # Exact integer difference, then one correctly rounded division (EpochClock's).
-        t = (stamps - self._epoch_clock.epoch_unix_ns) / 1e9
+        t = self._epoch_clock.t_from_unix_ns_many(stamps)
         # Markers need the reference's velocity at every step (markers off, or switched on
         # within this batch: no trail to draw yet).
         markers = bool(publish and s.markers_every and not np.isnan(steps.velocities).any())
