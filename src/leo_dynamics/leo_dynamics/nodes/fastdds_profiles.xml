@@ -31,8 +31,21 @@
       <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
     </times>
   </data_writer>
-  <!-- and the reader answers a heartbeat at once (default 5 ms later). -->
+  <!-- The reader answers a heartbeat at once (default 5 ms later). Its history has no
+       sample limit (0: unlimited; Fast DDS's default is 5000 samples, which rmw_fastrtps
+       keeps for KEEP_ALL): a burst of more than 5000 messages on one topic before the
+       executor takes any (a lagging science worker's outputs, published when they come
+       back) lost every sample past the 5000th in one process, silently, with no resend;
+       between processes the writer resends them only at its next heartbeat. KEEP_ALL keeps
+       all; tested in leo_bringup/test/test_fastdds_profiles.py. -->
   <data_reader profile_name="leo_reader" is_default_profile="true">
+    <topic>
+      <resourceLimitsQos>
+        <max_samples>0</max_samples>
+        <max_instances>0</max_instances>
+        <max_samples_per_instance>0</max_samples_per_instance>
+      </resourceLimitsQos>
+    </topic>
     <times>
       <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
     </times>
