@@ -277,7 +277,9 @@ def follow(path, builder, wait) -> None:
 
 def _child() -> int:
     import signal
+    from leo_dynamics.helper_priority import lower_priority
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    lower_priority()        # the run's process goes first where a core is contended
     stdin = sys.stdin.fileno()          # unbuffered: select sees every byte not yet read
 
     def read_exactly(n: int) -> bytes:

@@ -135,6 +135,28 @@ def test_the_child_leaves_when_its_parent_has_gone(run_bag, tmp_path):
     follower.close()
 
 
+def test_the_child_runs_at_a_lower_cpu_priority_than_the_run(run_bag, tmp_path):
+    """The follower lowers its own priority by HELPER_NICENESS (capped at 19) as it starts,
+    so that the run's process goes first on a contended core."""
+    import os
+    import time
+    from leo_dynamics.helper_priority import HELPER_NICENESS
+    scenario, _path = run_bag
+    followed = tmp_path / 'run.mcap.tmp'
+    followed.touch()
+    mine = os.getpriority(os.PRIO_PROCESS, 0)
+    follower = BagFollower(followed, scenario)
+    try:
+        deadline = time.monotonic() + 30
+        while os.getpriority(os.PRIO_PROCESS, follower._proc.pid) == mine \
+                and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert os.getpriority(os.PRIO_PROCESS, follower._proc.pid) == \
+            min(19, mine + HELPER_NICENESS)
+    finally:
+        follower.close()
+
+
 def test_helpers_are_on_for_long_runs_unless_turned_off_or_on_one_core(monkeypatch, tmp_path):
     from leo_bringup import runner
     monkeypatch.setattr(runner.os, 'cpu_count', lambda: 2)

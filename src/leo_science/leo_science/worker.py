@@ -163,8 +163,10 @@ def _serve() -> None:
     import signal
     import sys
     import traceback
+    from leo_dynamics.helper_priority import lower_priority
     # A terminal's Ctrl-C goes to the whole process group: the node decides when to stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    lower_priority()        # the node's process goes first where a core is contended
     source = os.fdopen(os.dup(0), 'rb', buffering=0)
     sink = os.fdopen(os.dup(1), 'wb', buffering=0)
     os.dup2(2, 1)          # anything a library prints goes to stderr, not into the answers

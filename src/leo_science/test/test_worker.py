@@ -79,3 +79,21 @@ def test_a_failing_worker_is_an_error_not_a_hang(table4):
                 assert worker.take(timeout_s=60), 'no answer in 60 s'
     finally:
         worker.close()
+
+
+def test_the_worker_runs_at_a_lower_cpu_priority_than_the_node(table4):
+    """The worker lowers its own priority by HELPER_NICENESS (capped at 19) as it starts
+    (before it answers anything), so that the node's process goes first on a contended
+    core."""
+    import os
+    from leo_dynamics.helper_priority import HELPER_NICENESS
+    mine = os.getpriority(os.PRIO_PROCESS, 0)
+    worker = ScienceWorker(ScienceConfig(epoch=EPOCH))
+    try:
+        job = _jobs(table4, steps=10)[0]
+        worker.submit(10, **job)
+        assert worker.take(timeout_s=60)
+        assert os.getpriority(os.PRIO_PROCESS, worker._proc.pid) == \
+            min(19, mine + HELPER_NICENESS)
+    finally:
+        worker.close()
