@@ -153,16 +153,15 @@ class BatchComputer:
         relative = {sc: positions_rtn(r_ref, v_ref, states[sc]) for sc in cfg.companions}
         if self.trails.trail_s == np.inf:       # one orbit of the reference
             self.trails.trail_s = orbit_period_s(r_ref[0], v_ref[0], cfg.earth.mu)
+        t = np.asarray(t, dtype=float)
+        for sc in cfg.companions:
+            self.trails.extend(sc, t, relative[sc])
+        self.trails.extend(cfg.reference, t, np.zeros((len(t), 3)))
         out = []
-        for k, stamp in enumerate(stamps):
-            for sc in cfg.companions:
-                self.trails.add(sc, t[k], relative[sc][k])
-            self.trails.add(cfg.reference, t[k], (0.0, 0.0, 0.0))
-            if (first_step + k) % every:
-                continue
+        for k in range((-first_step) % every, len(stamps), every):
             specs = formation_markers({sc: relative[sc][k] for sc in cfg.companions},
-                                      DecimatedTrails(self.trails, TRAIL_POINTS),
+                                      DecimatedTrails(self.trails.at(t[k]), TRAIL_POINTS),
                                       target_rtn(r_ref[k], cfg.earth.radius, cfg.toa_altitude),
                                       reference=cfg.reference)
-            out.append((k, serialized_marker_array(specs, int(stamp))))
+            out.append((k, serialized_marker_array(specs, int(stamps[k]))))
         return out

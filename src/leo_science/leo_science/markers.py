@@ -17,7 +17,6 @@ it in a run; ``leo_bringup.markers_node`` beside a replay).
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -79,31 +78,101 @@ def target_rtn(r_ref_m, radius_m: float, toa_altitude_m: float) -> np.ndarray:
 
 class Trails:
     """The last ``trail_s`` of each spacecraft's relative positions (a sliding window on the
-    stamps: a sample older than the newest one by more than ``trail_s`` is dropped)."""
+    stamps: a sample older than the newest one by more than ``trail_s`` is dropped).
+
+    Samples come in stamp order, one at a time (:meth:`add`) or a batch at once
+    (:meth:`extend`, then :meth:`at` for the window as it was at any stamp of the batch: the
+    science node draws a batch's markers without a Python call per sample and spacecraft).
+    Either way a window holds exactly the samples ``j`` up to the newest ``k`` with
+    ``t_k - t_j <= trail_s``, the same bits.
+    """
 
     def __init__(self, trail_s: float = math.inf):
         self.trail_s = float(trail_s)
-        self._samples: dict[str, deque] = {}
+        # Per spacecraft: stamps [s] and positions [m] in buffers with room to grow (an
+        # add is amortised O(1)); the samples held are [lo, hi).
+        self._buffers: dict[str, list] = {}         # sc -> [t (cap,), p (cap, 3), lo, hi]
 
     def add(self, sc: str, t_s: float, position_m) -> None:
-        window = self._samples.setdefault(sc, deque())
-        window.append((float(t_s), np.asarray(position_m, dtype=float)))
-        while window and window[-1][0] - window[0][0] > self.trail_s:
-            window.popleft()
+        """One sample (newer than every sample of ``sc`` so far)."""
+        self.extend(sc, [float(t_s)], np.asarray(position_m, dtype=float).reshape(1, 3))
+
+    def extend(self, sc: str, t_s, positions_m) -> None:
+        """Samples in stamp order: ``t_s`` (n,) [s], ``positions_m`` (n, 3) [m]. What no
+        window from the first new stamp on can hold is dropped."""
+        t_s = np.asarray(t_s, dtype=float)
+        positions_m = np.asarray(positions_m, dtype=float).reshape(-1, 3)
+        n = t_s.size
+        if not n:
+            return
+        buffer = self._buffers.get(sc)
+        if buffer is None:
+            buffer = self._buffers[sc] = [np.empty(max(64, 2 * n)),
+                                          np.empty((max(64, 2 * n), 3)), 0, 0]
+        t, p, lo, hi = buffer
+        lo += self._first_kept(t[lo:hi], hi - lo, float(t_s[0]))
+        if hi + n > len(t):                         # move the window to the front, grow
+            held = hi - lo
+            size = max(len(t), 2 * (held + n))
+            t_new, p_new = np.empty(size), np.empty((size, 3))
+            t_new[:held], p_new[:held] = t[lo:hi], p[lo:hi]
+            t, p, lo, hi = t_new, p_new, 0, held
+        t[hi:hi + n], p[hi:hi + n] = t_s, positions_m
+        self._buffers[sc] = [t, p, lo, hi + n]
+
+    def _first_kept(self, t: np.ndarray, end: int, newest_s: float) -> int:
+        """The oldest of ``t[:end]`` within ``trail_s`` of ``newest_s`` (the comparison a
+        sample-by-sample window makes: ``newest - t_j > trail_s`` drops ``j``)."""
+        if self.trail_s == math.inf:
+            return 0
+        j = int(np.searchsorted(t[:end], newest_s - self.trail_s, side='left'))
+        while j > 0 and not newest_s - t[j - 1] > self.trail_s:
+            j -= 1
+        while j < end and newest_s - t[j] > self.trail_s:
+            j += 1
+        return j
 
     def points(self, sc: str) -> np.ndarray:
-        """(K, 3) positions [m], oldest first (empty (0, 3) for an unknown spacecraft)."""
-        window = self._samples.get(sc)
-        if not window:
+        """(K, 3) positions [m] within ``trail_s`` of the newest sample, oldest first (empty
+        (0, 3) for an unknown spacecraft)."""
+        buffer = self._buffers.get(sc)
+        return np.zeros((0, 3)) if buffer is None else self._window(buffer, buffer[3])
+
+    def at(self, t_s: float) -> '_TrailsAt':
+        """The trails as they were when the sample at stamp ``t_s`` was the newest (a stamp
+        added with :meth:`extend`)."""
+        return _TrailsAt(self, float(t_s))
+
+    def _window(self, buffer, end: int) -> np.ndarray:
+        """The window whose newest sample is the one before buffer index ``end``."""
+        t, p, lo, _hi = buffer
+        if end <= lo:
             return np.zeros((0, 3))
-        return np.array([p for _t, p in window])
+        held = t[lo:end]
+        return p[lo + self._first_kept(held, end - lo, float(held[-1])):end].copy()
+
+
+class _TrailsAt:
+    """:meth:`Trails.at`: ``points(sc)`` as :meth:`Trails.points` gave it at stamp ``t_s``."""
+
+    def __init__(self, trails: Trails, t_s: float):
+        self.trails, self.t_s = trails, t_s
+
+    def points(self, sc: str) -> np.ndarray:
+        buffer = self.trails._buffers.get(sc)
+        if buffer is None:
+            return np.zeros((0, 3))
+        t, _p, lo, hi = buffer
+        return self.trails._window(buffer, lo + int(np.searchsorted(t[lo:hi], self.t_s,
+                                                                   side='right')))
 
 
 class DecimatedTrails:
-    """A view of :class:`Trails` giving at most ``limit`` points per trail: every n-th point
-    counted back from the newest (which is always kept), n the smallest that fits."""
+    """A view of :class:`Trails` (or of :meth:`Trails.at`) giving at most ``limit`` points
+    per trail: every n-th point counted back from the newest (which is always kept), n the
+    smallest that fits."""
 
-    def __init__(self, trails: Trails, limit: int):
+    def __init__(self, trails, limit: int):
         self.trails, self.limit = trails, int(limit)
 
     def points(self, sc: str) -> np.ndarray:
