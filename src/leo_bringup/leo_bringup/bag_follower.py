@@ -120,7 +120,9 @@ class BagFollower:
 class ThreadFollower:
     """A follower in a thread of this process, for a parent that only waits while other
     processes run the graph (``--processes``): no second interpreter to start, and no GIL
-    to share with a busy executor. Same interface as :class:`BagFollower`."""
+    to share with a busy executor. The thread lowers its own priority as the child process
+    does (:func:`leo_dynamics.helper_priority.lower_thread_priority`). Same interface as
+    :class:`BagFollower`."""
 
     def __init__(self, path, scenario, namespace: str = ''):
         import threading
@@ -143,6 +145,8 @@ class ThreadFollower:
 
     def _follow(self, path, scenario, namespace) -> None:
         from .summary import RunSeriesBuilder, series_analysis
+        from leo_dynamics.helper_priority import lower_thread_priority
+        lower_thread_priority()     # the node processes go first where a core is contended
         builder = RunSeriesBuilder(scenario, namespace, convert_as_read=True)
 
         def wait():

@@ -157,6 +157,28 @@ def test_the_child_runs_at_a_lower_cpu_priority_than_the_run(run_bag, tmp_path):
         follower.close()
 
 
+def test_the_follower_thread_runs_at_a_lower_cpu_priority_than_the_rest(run_bag, tmp_path):
+    """ThreadFollower (--processes) lowers its own thread's priority by HELPER_NICENESS: the
+    calling thread keeps its own."""
+    import os
+    import time
+    from leo_dynamics.helper_priority import HELPER_NICENESS
+    scenario, _path = run_bag
+    followed = tmp_path / 'run.mcap.tmp'
+    followed.touch()
+    mine = os.getpriority(os.PRIO_PROCESS, 0)
+    follower = ThreadFollower(followed, scenario)
+    try:
+        tid = follower._thread.native_id
+        deadline = time.monotonic() + 30
+        while os.getpriority(os.PRIO_PROCESS, tid) == mine and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert os.getpriority(os.PRIO_PROCESS, tid) == min(19, mine + HELPER_NICENESS)
+        assert os.getpriority(os.PRIO_PROCESS, 0) == mine
+    finally:
+        follower.close()
+
+
 def test_helpers_are_on_for_long_runs_unless_turned_off_or_on_one_core(monkeypatch, tmp_path):
     from leo_bringup import runner
     monkeypatch.setattr(runner.os, 'cpu_count', lambda: 2)
