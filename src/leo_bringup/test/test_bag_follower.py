@@ -135,48 +135,37 @@ def test_the_child_leaves_when_its_parent_has_gone(run_bag, tmp_path):
     follower.close()
 
 
-def test_the_child_runs_at_a_lower_cpu_priority_than_the_run(run_bag, tmp_path):
-    """The follower lowers its own priority by HELPER_NICENESS (capped at 19) as it starts,
-    so that the run's process goes first on a contended core."""
+def _lowered_niceness(follower_class, run_bag, tmp_path) -> tuple[int, int, int]:
+    """(the caller's niceness, the follower's once lowered or after 30 s, the caller's then):
+    the child process's (BagFollower) or the thread's (ThreadFollower)."""
     import os
     import time
-    from leo_dynamics.helper_priority import HELPER_NICENESS
     scenario, _path = run_bag
     followed = tmp_path / 'run.mcap.tmp'
     followed.touch()
     mine = os.getpriority(os.PRIO_PROCESS, 0)
-    follower = BagFollower(followed, scenario)
+    follower = follower_class(followed, scenario)
     try:
+        who = (follower._proc.pid if follower_class is BagFollower
+               else follower._thread.native_id)
         deadline = time.monotonic() + 30
-        while os.getpriority(os.PRIO_PROCESS, follower._proc.pid) == mine \
-                and time.monotonic() < deadline:
+        while os.getpriority(os.PRIO_PROCESS, who) == mine and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert os.getpriority(os.PRIO_PROCESS, follower._proc.pid) == \
-            min(19, mine + HELPER_NICENESS)
+        return mine, os.getpriority(os.PRIO_PROCESS, who), os.getpriority(os.PRIO_PROCESS, 0)
     finally:
         follower.close()
 
 
-def test_the_follower_thread_runs_at_a_lower_cpu_priority_than_the_rest(run_bag, tmp_path):
-    """ThreadFollower (--processes) lowers its own thread's priority by HELPER_NICENESS: the
-    calling thread keeps its own."""
-    import os
-    import time
+@FOLLOWERS
+def test_the_follower_runs_at_a_lower_cpu_priority_than_the_run(run_bag, tmp_path,
+                                                                 follower_class):
+    """The follower lowers its own priority (the child process's, or with --processes its
+    thread's) by HELPER_NICENESS, capped at 19, as it starts, so that the graph goes first on
+    a contended core; the run's own thread keeps its priority."""
     from leo_dynamics.helper_priority import HELPER_NICENESS
-    scenario, _path = run_bag
-    followed = tmp_path / 'run.mcap.tmp'
-    followed.touch()
-    mine = os.getpriority(os.PRIO_PROCESS, 0)
-    follower = ThreadFollower(followed, scenario)
-    try:
-        tid = follower._thread.native_id
-        deadline = time.monotonic() + 30
-        while os.getpriority(os.PRIO_PROCESS, tid) == mine and time.monotonic() < deadline:
-            time.sleep(0.02)
-        assert os.getpriority(os.PRIO_PROCESS, tid) == min(19, mine + HELPER_NICENESS)
-        assert os.getpriority(os.PRIO_PROCESS, 0) == mine
-    finally:
-        follower.close()
+    mine, follower, mine_after = _lowered_niceness(follower_class, run_bag, tmp_path)
+    assert follower == min(19, mine + HELPER_NICENESS)
+    assert mine_after == mine
 
 
 def test_helpers_are_on_for_long_runs_unless_turned_off_or_on_one_core(monkeypatch, tmp_path):
