@@ -432,19 +432,52 @@ class RunSeriesBuilder:
         """One chunk's decompressed ``records`` with {topic: offsets of its Message records
         (file order)}; ``schemas`` (topic -> mcap Schema) decodes an in-band message.
 
-        States are decoded by :func:`chunk_odometry`, the others one message at a time.
+        The states of every spacecraft are decoded together (:func:`chunk_odometry`), the
+        angles as columns where the chunk's records share one layout
+        (:func:`leo_bringup.report.decode_joint_state`), the rest one message at a time:
+        the same values as :meth:`add_message` gives, bit for bit (tested).
         """
         from .report import message_data
-        for topic, offsets in by_topic.items():
-            if topic in self.state_topics:
-                self.add_states(topic, *chunk_odometry(records, offsets))
-        for topic in (self.angles_topic, self.in_band_topic):
-            offsets = by_topic.get(topic)
-            if offsets is None:
-                continue
-            schema = (schemas or {}).get(topic)
+        states = [(topic, offsets) for topic, offsets in by_topic.items()
+                  if topic in self.state_topics and len(offsets)]
+        if states:
+            stamps, rows = chunk_odometry(records, np.concatenate([o for _t, o in states]))
+            start = 0
+            for topic, offsets in states:
+                stop = start + len(offsets)
+                self.add_states(topic, stamps[start:stop], rows[start:stop])
+                start = stop
+        offsets = by_topic.get(self.angles_topic)
+        if offsets is not None and len(offsets) and not self._add_angle_columns(records,
+                                                                               offsets):
+            schema = (schemas or {}).get(self.angles_topic)
             for offset in offsets.tolist():
-                self.add_message(schema, topic, message_data(records, offset))
+                self.add_message(schema, self.angles_topic, message_data(records, offset))
+        offsets = by_topic.get(self.in_band_topic)
+        if offsets is not None:
+            schema = (schemas or {}).get(self.in_band_topic)
+            for offset in offsets.tolist():
+                self.add_message(schema, self.in_band_topic, message_data(records, offset))
+
+    def _add_angle_columns(self, records: bytes, offsets: np.ndarray) -> bool:
+        """The ``/science/angles`` records at ``offsets`` read as columns (little-endian CDR,
+        one frame id and one list of names); False (nothing added) where they are not."""
+        from .report import _little_endian_cdr, decode_joint_state
+        buffer = np.frombuffer(records, dtype=np.uint8)
+        offsets = offsets.astype(np.int64)
+        if not _little_endian_cdr(buffer, offsets):
+            return False
+        decoded = decode_joint_state(buffer, offsets)
+        if decoded is None:
+            return False
+        stamps, names, values = decoded
+        for sc in self._angles:
+            name = f'{sc}/{self._zenith}'
+            if name in names:
+                t, theta = self._angles[sc]
+                t.extend(stamps.tolist())
+                theta.extend(np.degrees(values[:, names.index(name)]).tolist())
+        return True
 
     def finish(self) -> RunSeries:
         """The series of everything added (call once)."""

@@ -104,3 +104,65 @@ def test_a_killed_runs_bag_is_read_without_indexes(tmp_path):
     expected = [EPOCH_S * 1_000_000_000 + k * (60 * 1_000_000_000 + 123)
                 for k in range(len(stamps))]
     assert stamps == expected
+
+
+def test_a_chunks_angles_and_states_read_together_equal_each_message_read_alone(
+        tmp_path, monkeypatch):
+    """RunSeriesBuilder.add_chunk (the states of every spacecraft decoded at once, the view
+    zenith angles as columns) against the same builder fed one message at a time
+    (add_states of one row, add_message), on a bag whose angles are rclpy-serialized
+    JointStates with a stretch of another layout (another frame id, the names in another
+    order) that the column reader must leave to the one-by-one path: the same series, bit
+    for bit."""
+    from sensor_msgs.msg import JointState
+    from leo_bringup.bag import read_messages
+    from leo_bringup.scenario import load_scenario
+    scenario = load_scenario('sun-synchronous').with_overrides(days=0.25, controller='none')
+    companions = list(scenario.maneuverable)
+    names = [f'{sc}/{q}' for sc in companions for q in ('view_zenith', 'view_azimuth')]
+    path = tmp_path / 'run.mcap'
+    writer = BagWriter(path, chunk_size=4096)
+    writer.add_topic('/science/angles', 'sensor_msgs/msg/JointState', [QosSpec()])
+    for sc in scenario.names:
+        writer.add_topic(f'/formation/{sc}/state', 'nav_msgs/msg/Odometry', [QosSpec()])
+    rng = np.random.default_rng(7)
+    for k in range(360):
+        sec, nanosec = EPOCH_S + 60 * k, 0
+        ns = sec * 1_000_000_000
+        for sc in scenario.names:
+            row = tuple(rng.normal(size=6) * 1e6)
+            writer.write(f'/formation/{sc}/state',
+                         bytes(_OdometryCdr('eci', sc).fill(sec, nanosec, row)), ns)
+        odd = 150 <= k < 170
+        msg = JointState(name=names[::-1] if odd else names,
+                         position=rng.uniform(0.0, 1.5, len(names)).tolist())
+        msg.header.stamp = Time(sec=sec, nanosec=nanosec)
+        msg.header.frame_id = 'odd' if odd else ''
+        writer.write('/science/angles', bytes(serialize_message(msg)), ns)
+    writer.close()
+
+    columns = []
+    real = summary.RunSeriesBuilder._add_angle_columns
+
+    def counted(self, records, offsets):
+        columns.append(real(self, records, offsets))
+        return columns[-1]
+    monkeypatch.setattr(summary.RunSeriesBuilder, '_add_angle_columns', counted)
+    chunked = summary.read_run_series(path, scenario, means=False)
+    assert True in columns and False in columns      # both paths taken
+
+    alone = summary.RunSeriesBuilder(scenario, means=False)
+    for schema, channel, message in read_messages(path):
+        if channel.topic in alone.state_topics:
+            stamp, row = summary.odometry_state(message.data)
+            alone.add_states(channel.topic, np.array([stamp]), np.array([row]))
+        else:
+            alone.add_message(schema, channel.topic, message.data)
+    expected = alone.finish()
+    assert chunked.t_s.tobytes() == expected.t_s.tobytes()
+    assert chunked.states.tobytes() == expected.states.tobytes()
+    assert chunked.angles.keys() == expected.angles.keys() and chunked.angles
+    for sc, (t, theta, in_band) in chunked.angles.items():
+        assert t.size == 360
+        for got, want in zip((t, theta, in_band), expected.angles[sc]):
+            assert got.tobytes() == want.tobytes(), sc
