@@ -19,10 +19,32 @@ controller follow scipy's ``DOP853`` so that both behave alike.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 from numba import njit
-from scipy.integrate._ivp import dop853_coefficients as _dop
+
+
+def _dop853_coefficients():
+    """scipy's ``scipy/integrate/_ivp/dop853_coefficients.py`` (it imports numpy only),
+    loaded from its file: importing it as a module first runs ``scipy.integrate``'s
+    ``__init__`` (quadrature, BVP, scipy.special: ~0.4 s of every propagator process's
+    start), none of which the tableau needs. The usual import where the file is not there."""
+    import importlib.util
+    spec = importlib.util.find_spec('scipy')
+    for root in (spec.submodule_search_locations or []) if spec is not None else []:
+        path = os.path.join(root, 'integrate', '_ivp', 'dop853_coefficients.py')
+        if os.path.isfile(path):
+            module_spec = importlib.util.spec_from_file_location(
+                'leo_dynamics._dop853_coefficients', path)
+            module = importlib.util.module_from_spec(module_spec)
+            module_spec.loader.exec_module(module)
+            return module
+    from scipy.integrate._ivp import dop853_coefficients
+    return dop853_coefficients
+
+
+_dop = _dop853_coefficients()
 
 N_STAGES = _dop.N_STAGES                      # 12 stages of the 8th-order method
 N_STAGES_EXTENDED = _dop.N_STAGES_EXTENDED    # 16 with the 3 extra dense-output stages

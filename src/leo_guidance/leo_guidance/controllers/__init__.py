@@ -46,6 +46,7 @@ _REGISTRY: dict[str, type] = {}
 #: Entry points that could not be registered: name -> why (for the error asking for it).
 _BROKEN: dict[str, str] = {}
 _loaded = False
+_modules: frozenset[str] | None = None
 
 
 class ControllerEntryPointWarning(UserWarning):
@@ -65,9 +66,8 @@ def _load_all() -> None:
     global _loaded
     if _loaded:
         return
-    for info in pkgutil.iter_modules(__path__):
-        if info.name != 'base' and not info.name.startswith('_'):
-            importlib.import_module(f'{__name__}.{info.name}')
+    for module in sorted(_builtin_modules()):
+        importlib.import_module(f'{__name__}.{module}')
     _loaded = True
     _load_entry_points()
 
@@ -123,16 +123,44 @@ def controller_names() -> list[str]:
     return sorted(_REGISTRY)
 
 
+def _builtin_class(name) -> type | None:
+    """The class this package's module named after ``name`` (``-`` read ``_``) registers as
+    ``name``, importing that module only; None where there is none (then every module and the
+    entry points are loaded). A run asks for one controller: importing all of them (scipy's
+    optimisers, the numba kernels) cost every run's start, and each process of a
+    ``--processes`` run's, ~0.7 s. An entry point cannot take a built-in name (it is left out
+    with a warning once all are loaded), so this finds what the full registry would."""
+    if not isinstance(name, str) or not NAME_PATTERN.match(name):
+        return None
+    module = name.replace('-', '_')
+    if module == 'base' or module not in _builtin_modules():
+        return None
+    importlib.import_module(f'{__name__}.{module}')
+    return _REGISTRY.get(name)
+
+
+def _builtin_modules() -> frozenset[str]:
+    """The controller modules of this package (not ``base``, not private)."""
+    global _modules
+    if _modules is None:
+        _modules = frozenset(info.name for info in pkgutil.iter_modules(__path__)
+                             if info.name != 'base' and not info.name.startswith('_'))
+    return _modules
+
+
 def controller_class(name: str, field: str = 'controller') -> type:
     """The class registered as ``name``; :class:`InputError` lists the available ones.
 
     A comma-separated ``name`` (``deploy,chao``) is a sequence of controllers handing over
     from one to the next (:mod:`._sequence`).
     """
-    _load_all()
     from ._sequence import is_sequence, sequence_class
     if is_sequence(name):
         return sequence_class(name, field)
+    builtin = _builtin_class(name)
+    if builtin is not None:
+        return builtin
+    _load_all()
     try:
         return _REGISTRY[name]
     except (KeyError, TypeError):
