@@ -155,6 +155,12 @@ class RecorderNode(Node):
     #: Messages between two looks at the watermark (it is also looked at on every progress
     #: report and declaration).
     CHECK_EVERY = 512
+    #: Messages arrived since the last release before a progress report releases again (the
+    #: check timer releases the rest every RELEASE_PERIOD_S): a release costs ~0.5 ms of
+    #: numpy calls however few it writes, and every producer reports every batch.
+    RELEASE_MESSAGES = 4096
+    #: Longest time [s] a message provably in order waits for its release (wall clock).
+    RELEASE_PERIOD_S = 0.25
 
     def __init__(self, writer: BagWriter, *, topics: Iterable[tuple[str, str]] = (),
                  discover: bool = True, exclude: Sequence[str] = DEFAULT_EXCLUDE,
@@ -186,6 +192,8 @@ class RecorderNode(Node):
         self._burns_seen: dict[str, int] = {t: 0 for t in self._commanded}
         self._declared: dict[str, tuple[list[int], list[int]]] = {}
         self._since_check = 0
+        self._released_at = time.monotonic()
+        self._held_after_release = 0
         self._before_clock: list[tuple[str, bytes]] = []
         self._pending_topics: dict[str, tuple[str, list]] = {}
         self._subscribed: dict[str, object] = {}
@@ -428,7 +436,8 @@ class RecorderNode(Node):
         except ProtocolError as err:
             self.get_logger().warning(f'unreadable progress report: {err}')
             return
-        self._write_ready()
+        if len(self.buffer) - self._held_after_release >= self.RELEASE_MESSAGES:
+            self._write_ready()
 
     # --- writing --------------------------------------------------------------------------
     def _write(self, topic: str, data: bytes, ns: int) -> None:
@@ -438,9 +447,11 @@ class RecorderNode(Node):
 
     def _write_ready(self) -> None:
         self._since_check = 0
+        self._released_at = time.monotonic()
         if self._before_clock and self.clock_ns is not None:   # a queued /clock has come
             self._release_before_clock(self._first_clock_ns())
         self._write_released(self.buffer.release_batch())
+        self._held_after_release = len(self.buffer)
 
     def _write_released(self, batch) -> None:
         """Write a released batch (:class:`~leo_bringup.reorder.Released`), registering each
@@ -470,7 +481,10 @@ class RecorderNode(Node):
                                batch.data[start:stop])
 
     def _on_timer(self) -> None:
-        self._write_ready()
+        now = time.monotonic()
+        if now - self._released_at >= self.RELEASE_PERIOD_S \
+                or len(self.buffer) - self._held_after_release >= self.RELEASE_MESSAGES:
+            self._write_ready()
         if self.buffer.released_ns > self._reported_ns:
             self._report()
 
