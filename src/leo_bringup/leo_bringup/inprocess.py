@@ -172,6 +172,10 @@ def run_in_process(scenario: Scenario, out: Path, domain_id: int, *, progress,
     return outcome(RunResult(bag_path, summary_path, summary), status, error, signals.signum)
 
 
+#: Least time [s] the end of a run spins for the recorder's last deliveries (see _settle).
+FINAL_DELIVERY_S = 2.0
+
+
 def _settle(executor, propagator, science_node, guidance, recorder, timeout_s: float) -> None:
     """At the end: let the science node take every sample, tell the science and guidance
     nodes the run is over, and spin until the recorder has every producer's final counts
@@ -189,8 +193,10 @@ def _settle(executor, propagator, science_node, guidance, recorder, timeout_s: f
                 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
         guidance.finish()
+    # What is left is this process's own queued deliveries: at least FINAL_DELIVERY_S for
+    # them, however long the science worker (a low-priority helper on a busy machine) took.
     if not wait_for_final_counts(lambda: executor.spin_once(timeout_sec=0.01), recorder,
-                                 max(0.0, deadline - time.monotonic())):
+                                 max(FINAL_DELIVERY_S, deadline - time.monotonic())):
         sys.stderr.write(f'leo sim: warning: the recorder is missing messages after '
                          f'{timeout_s:g} s: {recorder.missing()}\n')
 
