@@ -195,36 +195,30 @@ def _wait_for_science(work: Path, samples: int, limit_s: float) -> None:
 
 
 def _stop_children(children: dict) -> None:
-    """The propagator first, then the guidance and science nodes together (neither waits
-    for the other: each takes ~0.25 s to leave), then the recorder, which finalises its bag
-    on SIGTERM."""
-    for group in (('propagator',), ('guidance', 'science'), ('recorder',)):
-        stopping = []
-        for role in group:
-            child = children.get(role)
-            if child is None or child.poll() is not None:
+    """The propagator first, then the others; the recorder finalises its bag on SIGTERM."""
+    order = ['propagator', 'guidance', 'science', 'recorder']
+    for role in order:
+        child = children.get(role)
+        if child is None or child.poll() is not None:
+            continue
+        if role == 'recorder':
+            # It ends by itself once the propagator's final status, the last /clock and a
+            # quiet spell have passed (it may still be working off a backlog); give it that
+            # chance before asking.
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                child.wait(timeout=DRAIN_TIMEOUT_S)
+            if child.poll() is not None:
                 continue
-            if role == 'recorder':
-                # It ends by itself once the propagator's final status, the last /clock and
-                # a quiet spell have passed (it may still be working off a backlog); give it
-                # that chance before asking.
-                with contextlib.suppress(subprocess.TimeoutExpired):
-                    child.wait(timeout=DRAIN_TIMEOUT_S)
-                if child.poll() is not None:
-                    continue
-            child.send_signal(signal.SIGTERM)
-            stopping.append((role, child, time.monotonic()))
-        for role, child, signalled in stopping:
+        child.send_signal(signal.SIGTERM)
+        try:
             # The recorder may need a moment to write its summary; a node that does not
             # react to SIGTERM in 3 s (the guidance node: 6 s, it may still answer its last
             # sample) is stuck (or stopped) and is killed.
-            limit = (ACK_WAIT_S + 5.0 if role == 'science' else 10.0 if role == 'recorder'
-                     else 6.0 if role == 'guidance' else 3.0)
-            try:
-                child.wait(timeout=max(0.0, signalled + limit - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                child.kill()
-                child.wait()
+            child.wait(timeout=ACK_WAIT_S + 5.0 if role == 'science' else
+                       10.0 if role == 'recorder' else 6.0 if role == 'guidance' else 3.0)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
 
 
 def _wait_for_acks(node, limit_s: float) -> None:
