@@ -439,9 +439,12 @@ def _recorder_child(scenario: Scenario, spec: dict, common: dict, executor, stop
                 announced[role] = json.loads(path.read_text())
         time.sleep(0.02)
     plan = recording_plan(scenario, announced, spec.get('namespace', ''))
+    # Every progress report releases (release_messages=0): the propagator paces itself on
+    # this process's reports of what it has written (its followers), and releasing only
+    # every 4096 arrivals, as one process does, made 30-day runs 15.9 / 13.7 s -> 18.1 / 20.0 s.
     recorder = RecorderNode(writer, discover=True,
                             initial_time_ns=EpochClock(scenario.epoch).epoch_unix_ns,
-                            **plan, **common)
+                            release_messages=0, **plan, **common)
     executor.add_node(recorder)
     slicer = _Slicer(recorder)     # slices end while a backlog keeps the executor busy
     wanted: dict[str, str] = {}

@@ -168,8 +168,13 @@ class RecorderNode(Node):
                  producers: Mapping[str, Iterable[str]] | None = None,
                  commanded: Mapping[str, str] | None = None,
                  horizons: Mapping[str, str] | None = None, settling: str | None = 'propagator',
-                 formation: str = '', **node_kwargs):
+                 formation: str = '', release_messages: int | None = None, **node_kwargs):
         super().__init__(node_name, **node_kwargs)
+        #: Arrivals since the last release before a progress report releases again (default
+        #: RELEASE_MESSAGES; 0: every report releases, for a graph whose producers pace
+        #: themselves on this recorder's reports of what it has written).
+        self.release_messages = (self.RELEASE_MESSAGES if release_messages is None
+                                 else int(release_messages))
         self.formation = normalize_namespace(formation)
         #: The run's sim-time topic (``/clock``, or ``/<namespace>/clock``).
         self.clock_topic = clock_topic(self.formation)
@@ -436,7 +441,7 @@ class RecorderNode(Node):
         except ProtocolError as err:
             self.get_logger().warning(f'unreadable progress report: {err}')
             return
-        if len(self.buffer) - self._held_after_release >= self.RELEASE_MESSAGES:
+        if len(self.buffer) - self._held_after_release >= self.release_messages:
             self._write_ready()
 
     # --- writing --------------------------------------------------------------------------
@@ -483,7 +488,7 @@ class RecorderNode(Node):
     def _on_timer(self) -> None:
         now = time.monotonic()
         if now - self._released_at >= self.RELEASE_PERIOD_S \
-                or len(self.buffer) - self._held_after_release >= self.RELEASE_MESSAGES:
+                or len(self.buffer) - self._held_after_release >= self.release_messages:
             self._write_ready()
         if self.buffer.released_ns > self._reported_ns:
             self._report()
