@@ -191,7 +191,7 @@ def _cpu_s() -> float:
 
 #: Graph and floor are timed alternately this many times each; the best of each is kept
 #: (the shared machine's noise only ever adds time).
-REPEATS = 2
+REPEATS = 3
 
 
 def run() -> dict:
@@ -249,6 +249,9 @@ def run() -> dict:
         'graph_without_helpers_wall_s': min(alone_walls),
         'ratio_without_helpers_to_floor': min(alone_walls) / floor['wall_s'],
         'floor_walls_s': [f['wall_s'] for f in floors],
+        # Each graph run against the floor run right after it (the host's speed drifts
+        # within minutes: neighbours in time are the fairest pairs).
+        'pair_ratios': [g / f['wall_s'] for g, f in zip(graph_walls, floors)],
         'messages': info.message_count, 'bag_bytes': size,
         'real_time_factor': DAYS * 86400.0 / graph_wall,
         'floor': floor, 'ratio_to_floor': ratio,

@@ -50,7 +50,7 @@ def _one(processes: bool, out_dir: str, helpers: bool | None = None) -> dict:
 
 #: One process and several are timed alternately this many times each; the best of each
 #: is kept (the shared machine's noise only ever adds time).
-REPEATS = 2
+REPEATS = 3
 
 
 def run() -> dict:
@@ -69,6 +69,13 @@ def run() -> dict:
         'one_process_walls_s': [r['wall_s'] for r in ones],
         'processes_walls_s': [r['wall_s'] for r in manys],
         'ratio': many['wall_s'] / one['wall_s'], 'goal_ratio': 1.3,
+        # Each --processes run against the one-process run just before it (the host's speed
+        # drifts within minutes: neighbours in time are the fairest pairs).
+        'pair_ratios': [m['wall_s'] / o['wall_s'] for m, o in zip(manys, ones)],
+        'start_note': ('every --processes run starts four fresh node processes, whose imports '
+                       'are in its time; the one-process runs after the first find their '
+                       'modules imported by the run before, so the comparison, if anything, '
+                       'favours one process'),
         # The one-process graph without its helper processes (the bag follower, the science
         # worker: leo_bringup.runner.use_helpers), i.e. on one core as --processes' nodes
         # would be without their second one: what the helpers give the default run.
