@@ -33,11 +33,17 @@ def test_asking_for_the_none_controller_imports_no_other_controller():
 
 
 def test_each_built_in_name_gives_the_full_registrys_class():
-    for name in controller_names():
+    from leo_guidance import controllers
+    # The built-in controllers (not a test's own registered in this process).
+    names = [n for n in controller_names()
+             if controller_class(n).__module__.startswith('leo_guidance.controllers.')]
+    assert {'none', 'chao', 'impulsive-oe', 'deploy', 'scheduled'} <= set(names)
+    every_module = len(controllers._builtin_modules()) + 2      # with base and _sequence
+    for name in names:
         full = controller_class(name)
         got = _fresh_lookup(name)
         assert got['cls'] == f'{full.__module__}.{full.__qualname__}' and got['name'] == name
         module = full.__module__.rsplit('.', 1)[1]
         # Only its own module (and what it imports of the package), not every controller.
         assert f'leo_guidance.controllers.{module}' in got['modules']
-        assert len(got['modules']) < len(controller_names()) + 2, (name, got['modules'])
+        assert len(got['modules']) < every_module, (name, got['modules'])
