@@ -181,7 +181,8 @@ def _settle(executor, propagator, science_node, guidance, recorder, timeout_s: f
     nodes the run is over, and spin until the recorder has every producer's final counts
     (``timeout_s`` at most; a shortfall is reported on stderr, the bag keeps what came)."""
     import sys
-    deadline = time.monotonic() + timeout_s
+    began = time.monotonic()
+    deadline = began + timeout_s
     if science_node is not None:
         while science_node.taken < propagator.samples_published \
                 and time.monotonic() < deadline:
@@ -198,7 +199,7 @@ def _settle(executor, propagator, science_node, guidance, recorder, timeout_s: f
     if not wait_for_final_counts(lambda: executor.spin_once(timeout_sec=0.01), recorder,
                                  max(FINAL_DELIVERY_S, deadline - time.monotonic())):
         sys.stderr.write(f'leo sim: warning: the recorder is missing messages after '
-                         f'{timeout_s:g} s: {recorder.missing()}\n')
+                         f'{time.monotonic() - began:.1f} s: {recorder.missing()}\n')
 
 
 class _Stuck(BaseException):

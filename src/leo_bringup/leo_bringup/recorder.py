@@ -159,7 +159,7 @@ class RecorderNode(Node):
     #: check timer releases the rest every RELEASE_PERIOD_S): a release costs ~0.5 ms of
     #: numpy calls however few it writes, and every producer reports every batch.
     RELEASE_MESSAGES = 4096
-    #: Longest time [s] a message provably in order waits for its release (wall clock).
+    #: Wall-clock time [s] after a release when the check timer releases again regardless.
     RELEASE_PERIOD_S = 0.25
 
     def __init__(self, writer: BagWriter, *, topics: Iterable[tuple[str, str]] = (),
